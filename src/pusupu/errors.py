@@ -1,0 +1,70 @@
+"""Exceptions raised by pusupu; each carries the context needed to act on it."""
+
+from __future__ import annotations
+
+
+class PusupuError(Exception):
+    """Base class of every error pusupu raises on purpose."""
+
+
+class ParameterError(PusupuError, ValueError):
+    """A parameter file is missing, malformed, or has a missing or invalid field.
+
+    Attributes:
+        path: The file that was read, or ``None`` for in-memory values.
+        field: Dotted name of the offending field, e.g. ``"geometry.link_length"``.
+    """
+
+    def __init__(self, message: str, path: object = None, field: str | None = None):
+        where = f"{path}: " if path is not None else ""
+        what = f"field '{field}': " if field else ""
+        super().__init__(f"{where}{what}{message}")
+        self.path = path
+        self.field = field
+
+
+class InputError(PusupuError, ValueError):
+    """An array argument has the wrong shape or holds NaN or inf values."""
+
+
+class WorkspaceError(PusupuError, ValueError):
+    """A pose is outside the workspace or too close to a singularity.
+
+    Attributes:
+        sample: Index of the first offending sample in the batch.
+        legs: Indices (1-based) of the legs that violate a bound at that sample.
+        pose: The offending pose (x, y, z [m], alpha, beta [rad]).
+        margin: The violated margin (its unit is given in the message).
+    """
+
+    def __init__(self, message: str, sample: int | None = None, legs: tuple[int, ...] = (),
+                 pose: object = None, margin: float | None = None):
+        super().__init__(message)
+        self.sample = sample
+        self.legs = legs
+        self.pose = pose
+        self.margin = margin
+
+
+class ConvergenceError(PusupuError, RuntimeError):
+    """An iterative solver (forward kinematics, QP) did not converge."""
+
+
+class InfeasibleError(PusupuError, ValueError):
+    """A force-distribution problem has no solution within the actuator bounds."""
+
+
+class DivergenceError(PusupuError, RuntimeError):
+    """A simulation left its safe envelope (closure, force, current bound or NaN).
+
+    Attributes:
+        time: Simulated time [s] at which the bound was crossed.
+        quantity: Name of the quantity that crossed its bound.
+        partial: The partial result up to that time (may be ``None``).
+    """
+
+    def __init__(self, message: str, time: float, quantity: str, partial: object = None):
+        super().__init__(message)
+        self.time = time
+        self.quantity = quantity
+        self.partial = partial
