@@ -1,0 +1,3 @@
+"""T-S fuzzy identification of the driving forces (paper Sect. 3)."""
+
+__all__: list[str] = []
