@@ -1,0 +1,23 @@
+"""Named settings of the identification layer: partitions, names, units, RLS constant."""
+
+from __future__ import annotations
+
+#: Fuzzy sets per input of the default grid (x, y, z, alpha, beta). Provisional: it will be
+#: chosen by held-out error on real robot data; change it here.
+DEFAULT_PARTITIONS: tuple[int, ...] = (3, 3, 3, 3, 3)
+
+#: The paper's literal setting "c = 5" (Sect. 3, Fig. 3b): K = 5 fuzzy sets on every input,
+#: i.e. 5**5 = 3125 grid rules on the five pose inputs.
+PAPER_PARTITIONS: tuple[int, ...] = (5, 5, 5, 5, 5)
+
+#: RLS initial covariance scale, Q0 = alpha * I (paper, after Eq. (44)).
+PAPER_ALPHA: float = 1.0e4
+
+#: Input names used when there are five inputs: the platform pose.
+POSE_INPUT_NAMES: tuple[str, ...] = ("x", "y", "z", "alpha", "beta")
+
+#: Units of :data:`POSE_INPUT_NAMES`.
+POSE_INPUT_UNITS: tuple[str, ...] = ("m", "m", "m", "rad", "rad")
+
+#: Default output unit of a branch model: a driving force.
+FORCE_UNIT: str = "N"

@@ -1,0 +1,164 @@
+r"""Smooth rest-to-rest reference trajectories of the platform (the paper's Fig. 7 is not given).
+
+Each task coordinate follows
+
+.. math:: q_j(t) = q_{j,0} + A_j \sin(2\pi n_j \sigma(t)/T + \varphi_j),
+
+with :math:`\sigma(t) = T (10\tau^3 - 15\tau^4 + 6\tau^5)`, :math:`\tau = t/T`, the minimum-jerk
+time law. Velocity and acceleration vanish at both ends (rest to rest), the path returns to its
+start because every :math:`n_j` is an integer, each coordinate sweeps the symmetric range
+:math:`q_{j,0} \pm A_j` (so a held-out trajectory with smaller amplitudes stays inside the
+training ranges), and all derivatives are analytic. The start pose is
+:math:`q_{j,0} + A_j \sin\varphi_j`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .robot import Robot
+
+#: Names of the five task coordinates.
+POSE_NAMES = ("x", "y", "z", "alpha", "beta")
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """Parameters of a rest-to-rest multi-sine trajectory.
+
+    Attributes:
+        name: Short label.
+        duration: Length T in [s].
+        centre: Centre pose q_0 (x, y, z [m], alpha, beta [rad]) of the sweep.
+        amplitudes: A_j per coordinate in [m] or [rad].
+        cycles: Integer n_j per coordinate (cycles over the whole trajectory).
+        phases: phi_j per coordinate in [rad].
+    """
+
+    name: str
+    duration: float
+    centre: tuple[float, ...]
+    amplitudes: tuple[float, ...]
+    cycles: tuple[int, ...]
+    phases: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        for key in ("centre", "amplitudes", "cycles", "phases"):
+            if len(getattr(self, key)) != 5:
+                raise InputError(f"TrajectorySpec.{key}: expected 5 values (x, y, z, alpha, "
+                                 f"beta), got {len(getattr(self, key))}")
+        if not self.duration > 0:
+            raise InputError(f"TrajectorySpec.duration must be > 0 s, got {self.duration}")
+
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose, velocity and acceleration at times ``t`` [s], each of shape (len(t), 5).
+
+        Times outside [0, T] hold the end pose at rest.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        T = self.duration
+        tau = np.clip(t / T, 0.0, 1.0)[:, None]
+        inside = ((t > 0) & (t < T))[:, None]
+        sig = T * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+        sigd = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) * inside
+        sigdd = (60 * tau - 180 * tau**2 + 120 * tau**3) / T * inside
+        A = np.asarray(self.amplitudes)
+        w = 2 * np.pi * np.asarray(self.cycles, dtype=float) / T
+        ph = np.asarray(self.phases)
+        arg = w * sig + ph
+        pose = np.asarray(self.centre) + A * np.sin(arg)
+        vel = A * np.cos(arg) * w * sigd
+        acc = A * (np.cos(arg) * w * sigdd - np.sin(arg) * (w * sigd) ** 2)
+        return pose, vel, acc
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A sampled trajectory.
+
+    Attributes:
+        spec: The analytic trajectory it samples.
+        t: Sample times of shape (N,) [s].
+        pose: Poses of shape (N, 5) [m, rad].
+        vel: Task rates of shape (N, 5) [m/s, rad/s].
+        acc: Task accelerations of shape (N, 5) [m/s^2, rad/s^2].
+    """
+
+    spec: TrajectorySpec
+    t: np.ndarray
+    pose: np.ndarray = field(repr=False)
+    vel: np.ndarray = field(repr=False)
+    acc: np.ndarray = field(repr=False)
+
+    @property
+    def name(self) -> str:
+        """The trajectory's label."""
+        return self.spec.name
+
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """Min and max of each task coordinate over the samples."""
+        return {n: (float(self.pose[:, j].min()), float(self.pose[:, j].max()))
+                for j, n in enumerate(POSE_NAMES)}
+
+
+def _sample(spec: TrajectorySpec, n_samples: int, robot: Robot | None) -> Trajectory:
+    if n_samples < 2:
+        raise InputError(f"n_samples must be >= 2, got {n_samples}")
+    t = np.arange(n_samples) * (spec.duration / n_samples)
+    pose, vel, acc = spec.evaluate(t)
+    if robot is not None:
+        robot.check_workspace(pose)
+    return Trajectory(spec=spec, t=t, pose=pose, vel=vel, acc=acc)
+
+
+def reference_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
+    """The training trajectory: all five DOF, +-1.5 cm and +-2 deg about home
+    (3 cm and 4 deg peak to peak; peak slider speed about 44 mm/s).
+    """
+    return TrajectorySpec(
+        name="reference",
+        duration=duration,
+        centre=tuple(robot.home_pose),
+        amplitudes=(0.015, 0.010, 0.010, np.deg2rad(2.0), np.deg2rad(1.5)),
+        cycles=(1, 2, 1, 1, 2),
+        phases=(0.0, 0.0, np.pi / 2, np.pi / 4, np.pi / 3),
+    )
+
+
+def validation_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
+    """A different trajectory for held-out tests: other frequencies and phases, 80 % of the
+    reference's amplitudes, so it stays inside the training ranges.
+    """
+    return TrajectorySpec(
+        name="validation",
+        duration=duration,
+        centre=tuple(robot.home_pose),
+        amplitudes=(0.012, 0.008, 0.008, np.deg2rad(1.6), np.deg2rad(1.2)),
+        cycles=(2, 1, 2, 1, 1),
+        phases=(np.pi / 2, np.pi / 4, 0.0, 0.0, np.pi / 2),
+    )
+
+
+def reference_trajectory(robot: Robot | None = None, n_samples: int = 1400,
+                         duration: float = 7.0) -> Trajectory:
+    """The training trajectory sampled at ``n_samples`` points over ``duration`` seconds.
+
+    The default, 1400 samples over 7 s (200 Hz), is the paper's m = 1400. Every sample is
+    checked against the workspace.
+    """
+    from .robot import load_robot
+
+    robot = load_robot() if robot is None else robot
+    return _sample(reference_spec(robot, duration), n_samples, robot)
+
+
+def validation_trajectory(robot: Robot | None = None, n_samples: int = 1400,
+                          duration: float = 7.0) -> Trajectory:
+    """The held-out trajectory (different frequencies and phases), sampled like the reference."""
+    from .robot import load_robot
+
+    robot = load_robot() if robot is None else robot
+    return _sample(validation_spec(robot, duration), n_samples, robot)
