@@ -53,10 +53,10 @@ def rotation(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarr
 
 
 def euler_rate_matrix(alpha: np.ndarray, beta: np.ndarray) -> np.ndarray:
-    r"""Matrix :math:`J_d` of Eq. (2), shape (N, 3, 3): :math:`\omega = J_d\,(\dot\alpha,
-    \dot\beta, \dot\gamma)`.
+    r"""Matrix :math:`J_d` of Eq. (2), shape (N, 3, 3), mapping Euler rates to omega.
 
-    Erratum: element (2, 3) is :math:`-\sin\alpha\cos\beta` (printed as :math:`-\sin\alpha`).
+    :math:`\omega = J_d\,(\dot\alpha, \dot\beta, \dot\gamma)`.
+    Erratum: element (2, 3) is :math:`-\sin\alpha\cos\beta` (printed :math:`-\sin\alpha`).
     """
     ca, sa = np.cos(alpha), np.sin(alpha)
     cb, sb = np.cos(beta), np.sin(beta)
@@ -195,7 +195,13 @@ def _gamma(alpha, beta, th1, vel, th1d, acc, th1dd):
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.cross(a, b)
+    """Cross product over the last axis (faster than np.cross for small batched vectors)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+cross = _cross
 
 
 def platform_motion(robot: Robot, pose: np.ndarray, vel: np.ndarray | None = None,
@@ -380,12 +386,21 @@ class WorkspaceReport:
     valid: np.ndarray
 
 
-def workspace_report(robot: Robot, pose: np.ndarray) -> WorkspaceReport:
-    """Workspace margins and conditioning of a batch of poses of shape (N, 5)."""
+def workspace_report(robot: Robot, pose: np.ndarray,
+                     motion: PlatformMotion | None = None) -> WorkspaceReport:
+    """Workspace margins and conditioning of a batch of poses of shape (N, 5).
+
+    Args:
+        robot: The robot description.
+        pose: Poses of shape (N, 5) [m, rad].
+        motion: Kinematics already computed for these poses (saves a second pass).
+    """
     pose, _ = as_batch(pose, 5, "pose")
     g = robot.params.geometry
-    with np.errstate(invalid="ignore"):
-        mot = platform_motion(robot, pose)
+    if motion is None:
+        with np.errstate(invalid="ignore"):
+            motion = platform_motion(robot, pose)
+    mot = motion
     dx = mot.B[:, :, 0] - robot.rail_xy[None, :, 0]
     dy = mot.B[:, :, 1] - robot.rail_xy[None, :, 1]
     reach = g.link_length - np.sqrt(dx * dx + dy * dy)
@@ -395,7 +410,10 @@ def workspace_report(robot: Robot, pose: np.ndarray) -> WorkspaceReport:
     ok = np.all(reach > g.min_reach_margin, axis=1)
     if ok.any():
         scaled = mot.jacobian[ok] * robot.jacobian_scale[None, None, :]
-        cond[ok] = np.linalg.cond(scaled)
+        ev = np.linalg.eigvalsh(np.swapaxes(scaled, 1, 2) @ scaled)  # ascending
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cond[ok] = np.sqrt(ev[:, -1] / ev[:, 0])
+        cond[ok] = np.where(ev[:, 0] > 0, cond[ok], np.inf)
     low = np.where(np.isnan(low), -np.inf, low)
     high = np.where(np.isnan(high), -np.inf, high)
     valid = ok & np.all(low > 0, axis=1) & np.all(high > 0, axis=1) & (cond < g.max_condition)
@@ -403,12 +421,14 @@ def workspace_report(robot: Robot, pose: np.ndarray) -> WorkspaceReport:
                            condition=cond, valid=valid)
 
 
-def check_workspace(robot: Robot, pose: np.ndarray) -> WorkspaceReport:
+def check_workspace(robot: Robot, pose: np.ndarray,
+                    motion: PlatformMotion | None = None) -> WorkspaceReport:
     """Raise :class:`WorkspaceError` for the first invalid pose of a batch; else the report.
 
     The error names the sample, the legs that violate a bound, the pose and the margin.
+    ``motion`` may pass kinematics already computed for ``pose``.
     """
-    rep = workspace_report(robot, pose)
+    rep = workspace_report(robot, pose, motion)
     if rep.valid.all():
         return rep
     pose_arr, _ = as_batch(pose, 5, "pose")
@@ -476,7 +496,7 @@ def forward_kinematics(robot: Robot, sliders: np.ndarray, guess: np.ndarray | No
         J = mot.jacobian[active]
         ra = np.nan_to_num(r[active], nan=0.0)
         JT = np.swapaxes(J, 1, 2)
-        step = np.linalg.solve(JT @ J, np.einsum("nij,nj->ni", JT, ra))
+        step = np.linalg.solve(JT @ J, np.einsum("nij,nj->ni", JT, ra)[..., None])[..., 0]
         x[active] += step
         bad = ~np.isfinite(x).all(axis=1)
         if bad.any():

@@ -192,8 +192,8 @@ def _convert(section: str, name: str, value: Any, ftype: Any, path: object) -> A
     field = f"{section}.{name}"
     if name in _TUPLE_LENGTHS:
         if not isinstance(value, list) or len(value) != _TUPLE_LENGTHS[name]:
-            raise ParameterError(f"expected a list of {_TUPLE_LENGTHS[name]} numbers, got {value!r}",
-                                 path, field)
+            raise ParameterError(
+                f"expected a list of {_TUPLE_LENGTHS[name]} numbers, got {value!r}", path, field)
         items = []
         for v in value:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):

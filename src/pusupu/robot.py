@@ -155,9 +155,12 @@ class Robot:
             acc: Task accelerations (N, 5) [m/s^2, rad/s^2], zeros when ``None``.
             check: Raise :class:`~pusupu.errors.WorkspaceError` for a pose outside the workspace.
         """
-        if check:
-            kin.check_workspace(self, pose)
-        return kin.platform_motion(self, pose, vel, acc)
+        if not check:
+            return kin.platform_motion(self, pose, vel, acc)
+        with np.errstate(invalid="ignore"):
+            mot = kin.platform_motion(self, pose, vel, acc)
+        kin.check_workspace(self, mot.pose, mot)
+        return mot
 
     def inverse_kinematics(self, pose: np.ndarray) -> np.ndarray:
         """Slider positions l_i [m] of shape (N, 6) (or (6,)) for poses (N, 5) (or (5,))."""
@@ -196,7 +199,9 @@ class Robot:
         """Tree joint positions, rates and accelerations consistent with every loop closure.
 
         Args:
-            pose: Poses (N, 5) [m, rad]; ``vel``, ``acc`` their derivatives (zeros if ``None``).
+            pose: Poses (N, 5) [m, rad].
+            vel: Task rates (N, 5) [m/s, rad/s] (zeros if ``None``).
+            acc: Task accelerations (N, 5) [m/s^2, rad/s^2] (zeros if ``None``).
             check: Check the workspace first.
 
         Returns:

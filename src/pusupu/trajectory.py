@@ -115,8 +115,9 @@ def _sample(spec: TrajectorySpec, n_samples: int, robot: Robot | None) -> Trajec
 
 
 def reference_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
-    """The training trajectory: all five DOF, +-1.5 cm and +-2 deg about home
-    (3 cm and 4 deg peak to peak; peak slider speed about 44 mm/s).
+    """The training trajectory: all five DOF, +-1.5 cm and +-2 deg about home.
+
+    3 cm and 4 deg peak to peak; peak slider speed about 44 mm/s.
     """
     return TrajectorySpec(
         name="reference",
@@ -129,8 +130,9 @@ def reference_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
 
 
 def validation_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
-    """A different trajectory for held-out tests: other frequencies and phases, 80 % of the
-    reference's amplitudes, so it stays inside the training ranges.
+    """A different trajectory for held-out tests, inside the training ranges.
+
+    Other frequencies and phases, 80 % of the reference's amplitudes.
     """
     return TrajectorySpec(
         name="validation",
