@@ -1,0 +1,148 @@
+r"""Kane's-method inverse dynamics of the 6PUS-UPU robot (paper Sect. 2, Eqs. (1)-(33)).
+
+Generalised speeds: the five task rates :math:`\dot q = (\dot x, \dot y, \dot z, \dot\alpha,
+\dot\beta)`. The paper takes six (the spin :math:`\dot\gamma` too) and keeps the middle branch's
+constraint :math:`M_c` as a seventh unknown (Eq. (32)); here the UPU branch's kinematics
+(:math:`\gamma = \gamma(x, y, z, \alpha, \beta)`, see :mod:`pusupu.kinematics`) is built into the
+partial velocities, so :math:`M_c` does no virtual work and drops out. Both give the same
+actuator solution set; five independent speeds avoid an unknown that the paper then has to
+eliminate and keep G (5 x 6) exactly the map whose null space is the internal force.
+
+For every body the partial velocity :math:`v^*` and partial angular velocity :math:`w^*` are
+arrays of shape (N, 3, 5) (Eqs. (15)-(20)); the generalised active and inertia forces
+(Eqs. (29), (30)) are summed, and Kane's equation (31) reads :math:`G u = F'` with
+:math:`G = J_H^T` (Eq. (33)).
+
+Modelling assumptions shared with the URDF (stated, and tested against Pinocchio):
+
+* links and middle-branch links are slender rods (no inertia about their own axis), so the
+  paper's link angular velocity :math:`n \times (v_B - v_A)/L` (Eq. (8), Eq. (12)), which omits the
+  spin a U-joint imposes, is exact for the dynamics: a rod's inertia torque
+  :math:`-I_\perp n \times \ddot n` is normal to n and the spin does no work;
+* the U-joint crosses are massless; the sliders only translate.
+
+Errata handled: :math:`J_d(2, 3) = -\sin\alpha\cos\beta`; Eq. (25) reuses the name
+:math:`a_{Bi}` for the link centroid acceleration, which is :math:`(a_{Ai} + a_{Bi})/2` here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kinematics import cross
+from ..robot import Robot
+from .base import InverseDynamicsModel, InverseDynamicsResult, PlatformWrench, min_norm_solution
+
+
+def _wT(W: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Generalised force W^T t of a torque t (N, 3) through partial angular velocities W."""
+    return (W * t[:, :, None]).sum(axis=1)
+
+
+class KaneModel(InverseDynamicsModel):
+    """Kane's-method closed-loop inverse dynamics, vectorised over samples.
+
+    Args:
+        robot: The robot description (geometry and inertias).
+    """
+
+    name = "kane"
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        p = robot.params
+        self._g = np.array([0.0, 0.0, -p.inertia.gravity])
+        self._m_d = p.inertia.platform_mass
+        self._I_d = robot.platform_inertia.inertia
+        self._m_h = p.inertia.slider_mass
+        self._m_l = p.inertia.link_mass
+        self._i_l = robot.link_inertia.inertia[0, 0]
+        self._L = p.geometry.link_length
+        self._m_zu = p.inertia.middle_upper_mass
+        self._m_zl = p.inertia.middle_lower_mass
+        self._i_zu = robot.middle_upper_inertia.inertia[0, 0]
+        self._i_zl = robot.middle_lower_inertia.inertia[0, 0]
+        self._l_u = p.geometry.middle_upper_length
+        self._l_d = p.geometry.middle_lower_length
+
+    def generalized_forces(self, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                           wrench: PlatformWrench | None = None, check: bool = True):
+        r"""Kane's equation pieces: G = J_H^T (N, 5, 6) and F' (N, 5) with G u = F'.
+
+        F' is minus the sum of the generalised active forces (gravity, external wrench) and the
+        generalised inertia forces of every body except the actuator forces.
+
+        Args:
+            pose: Poses (N, 5) [m, rad].
+            vel: Task rates (N, 5) [m/s, rad/s].
+            acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+            wrench: Optional external wrench on the platform.
+            check: Check the workspace first.
+
+        Returns:
+            (G, rhs, motion): the matrices, the right-hand sides and the kinematics used.
+        """
+        mot = self.robot.motion(pose, vel, acc, check=check)
+        N = mot.pose.shape[0]
+        g = self._g
+        W = mot.W
+        # Every partial velocity below is affine in the platform's (v*, w*) = ([I 0], W) or in a
+        # slider's z J_H; so each body's force is carried to the platform origin (force f_P and
+        # moment t_P, then Q = [f_P, 0] + W^T t_P) or to the sliders (z-forces f_A, then
+        # Q += J_H^T f_A). This is Eqs. (29)-(30) summed without forming (N, 6, 3, 5) arrays.
+
+        # Platform (Eqs. (15), (21), (22)): v* = [I 0], w* = W.
+        f_P = self._m_d * (g - mot.acc[:, :3])
+        Iw = mot.R @ self._I_d @ np.swapaxes(mot.R, 1, 2)
+        Iw_omega = (Iw * mot.omega[:, None, :]).sum(axis=2)
+        t_P = -((Iw * mot.epsilon[:, None, :]).sum(axis=2) + cross(mot.omega, Iw_omega))
+        if wrench is not None:
+            F, M = wrench.batch(N)
+            f_P = f_P + F
+            t_P = t_P + M
+
+        # Sliders (Eqs. (16), (23)): v*_H = z J_H; only their z-force does work.
+        f_A = self._m_h * (g[2] - mot.sliders_ddot)  # (N, 6)
+
+        # Links, slender rods from A_i to B_i (Eqs. (17), (18), (24), (25)): centroid velocity
+        # (v_A + v_B)/2 and w* = n x (v*_B - v*_A)/L; a torque t does the work of the force
+        # (t x n)/L at B and its opposite at A.
+        f_link = self._m_l * (g - 0.5 * (mot.A_ddot + mot.B_ddot))
+        ndd = (mot.B_ddot - mot.A_ddot) / self._L
+        t_link = -self._i_l * cross(mot.n, ndd)
+        f_tn = cross(t_link, mot.n) / self._L
+        f_B = 0.5 * f_link + f_tn
+        f_A = f_A + 0.5 * f_link[:, :, 2] - f_tn[:, :, 2]
+        f_P = f_P + f_B.sum(axis=1)
+        t_P = t_P + cross(mot.rho, f_B).sum(axis=1)
+
+        # Middle UPU branch: two slender rods along s = P/d (Eqs. (12)-(14), (19), (20), (27));
+        # ds/dP = (I - s s^T)/d, symmetric, so a force f at the rod's centroid l s does the work
+        # of l (f - s (s.f))/d at P, and a torque t that of ((t x s) - s ((t x s).s))/d = (t x s)/d.
+        P, Pd, Pdd = mot.pose[:, :3], mot.vel[:, :3], mot.acc[:, :3]
+        d = mot.middle.q[:, 2, None]
+        dd = mot.middle.v[:, 2, None]
+        ddd = mot.middle.a[:, 2, None]
+        s = P / d
+        sd = (Pd - s * dd) / d
+        sdd = (Pdd - 2.0 * sd * dd - s * ddd) / d
+        f_u = self._m_zu * (g - 0.5 * self._l_u * sdd)
+        f_l = self._m_zl * (g - (Pdd - 0.5 * self._l_d * sdd))
+        f_s = 0.5 * (self._l_u * f_u - self._l_d * f_l)  # carried through s
+        t_s = -(self._i_zu + self._i_zl) * cross(s, sdd)
+        f_mid = f_l + (f_s - s * (s * f_s).sum(axis=1, keepdims=True)) / d + cross(t_s, s) / d
+        f_P = f_P + f_mid
+
+        J = mot.jacobian  # (N, 6, 5)
+        Q = _wT(W, t_P) + np.einsum("nk,nkj->nj", f_A, J)
+        Q[:, :3] += f_P
+        G = np.swapaxes(J, 1, 2)
+        return G, -Q, mot
+
+    def inverse_dynamics(self, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                         wrench: PlatformWrench | None = None) -> InverseDynamicsResult:
+        """Minimum-norm slider forces and internal-force direction (see the base class)."""
+        G, rhs, _ = self.generalized_forces(pose, vel, acc, wrench)
+        u, n = min_norm_solution(G, rhs)
+        return InverseDynamicsResult(forces=u, internal_direction=n, G=G, rhs=rhs,
+                                     closure_forces=None, model=self.name)
