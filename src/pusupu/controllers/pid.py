@@ -143,6 +143,8 @@ class PIController(Controller):
         tf = gains.derivative_filter
         self._d_pole = tf / (tf + self.dt)  # D_k = a D_{k-1} + b (e_k - e_{k-1})
         self._d_gain = gains.kd / (tf + self.dt)
+        self._with_d = bool(np.any(gains.kd))
+        self._ki_dt = gains.ki * self.dt
         self.reset()
 
     @classmethod
@@ -217,33 +219,40 @@ class PIController(Controller):
             self._prev_error = np.zeros(shape)
             self._deriv = np.zeros(shape)
         assert self._prev_error is not None and self._deriv is not None
-        try:
-            fits = np.broadcast_shapes(error.shape, self._integral.shape) == self._integral.shape
-        except ValueError:
-            fits = False
-        if not fits:
-            raise InputError(f"PI channels have shape {self._integral.shape}, got a signal of "
-                             f"shape {error.shape} at sample {self._sample}")
-        error = np.broadcast_to(error, self._integral.shape)
+        shape = self._integral.shape
+        if error.shape != shape:
+            try:
+                fits = np.broadcast_shapes(error.shape, shape) == shape
+            except ValueError:
+                fits = False
+            if not fits:
+                raise InputError(f"PI channels have shape {shape}, got a signal of shape "
+                                 f"{error.shape} at sample {self._sample}")
+            error = np.broadcast_to(error, shape)
 
         if s.integration == "backward_euler":
-            increment = g.ki * self.dt * error
+            increment = self._ki_dt * error
         else:
-            increment = g.ki * self.dt * 0.5 * (error + self._prev_error)
+            increment = self._ki_dt * (0.5 * (error + self._prev_error))
         integral = self._integral + increment
-        deriv = self._d_pole * self._deriv + self._d_gain * (error - self._prev_error)
-        command = g.kp * error + integral + deriv
-        if s.anti_windup == "clamping" and s.limited:
-            hold = ((command > s.output_max) & (increment > 0.0)) | (
-                (command < s.output_min) & (increment < 0.0))
-            if np.any(hold):
-                integral = np.where(hold, self._integral, integral)
-                command = g.kp * error + integral + deriv
-        command = np.clip(command, s.output_min, s.output_max)
+        command = g.kp * error + integral
+        if self._with_d:
+            deriv = self._d_pole * self._deriv + self._d_gain * (error - self._prev_error)
+            command = command + deriv
+            self._deriv = deriv
+        if s.limited:
+            if s.anti_windup == "clamping":
+                hold = ((command > s.output_max) & (increment > 0.0)) | (
+                    (command < s.output_min) & (increment < 0.0))
+                if np.any(hold):
+                    integral = np.where(hold, self._integral, integral)
+                    command = g.kp * error + integral
+                    if self._with_d:
+                        command = command + self._deriv
+            command = np.clip(command, s.output_min, s.output_max)
 
         self._integral = integral
-        self._prev_error = error.copy()
-        self._deriv = deriv
+        self._prev_error = np.array(error, dtype=float)
         self._sample += 1
         return float(command) if command.ndim == 0 else command
 
@@ -264,12 +273,11 @@ class PIController(Controller):
         n = channels if channels is not None else int(np.prod(shape, dtype=int))
         kp, ki, kd_b = (np.broadcast_to(v, (n,)) for v in (g.kp, g.ki, self._d_gain))
         share = 0.5 if self.settings.integration == "trapezoidal" else 1.0  # of K_I dt in D
-        with_d = bool(np.any(g.kd))
         a_d = self._d_pole
         blocks = []
         for j in range(n):
-            kidt, b = ki[j] * self.dt, kd_b[j]
-            if with_d:
+            kidt, b = ki[j] * self.dt, kd_b[j]  # the same products as in step()
+            if self._with_d:
                 blocks.append((np.array([[1.0, 0.0, 0.0], [0.0, a_d, -b], [0.0, 0.0, 0.0]]),
                                np.array([[kidt], [b], [1.0]]),
                                np.array([[1.0, a_d, -b]]),
