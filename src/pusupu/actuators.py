@@ -72,9 +72,9 @@ def as_vector(value: object, n: int, name: str) -> np.ndarray:
     if arr.shape != (n,):
         raise InputError(f"{name}: expected shape ({n},) (one entry per actuator) or a scalar, "
                          f"got shape {arr.shape}")
-    bad = np.flatnonzero(~np.isfinite(arr))
-    if bad.size:
-        raise InputError(f"{name}: non-finite value {arr[bad[0]]} at index {int(bad[0])}; "
+    if not np.isfinite(arr).all():
+        k = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise InputError(f"{name}: non-finite value {arr[k]} at index {k}; "
                          "check the measurement or the upstream computation")
     return arr
 
@@ -255,6 +255,15 @@ class ImplicitForce:
         """Step-mean force [N] for a new slider velocity ``v_new`` [m/s], shape (k,)."""
         return self.f0 - self.velocity_gain * np.asarray(v_new, dtype=float)
 
+    def joint_force(self, v: np.ndarray | float) -> np.ndarray:
+        r"""Force [N] for an acceleration solve with :attr:`armature` added, shape (k,).
+
+        With :math:`v_{new} = v + dt\, a`, :math:`M a = f_0 - G v_{new} + \tau` is
+        :math:`(M + dt\, G) a = (f_0 - G v) + \tau`: pass this force (at the current velocity
+        ``v`` [m/s]) to the forward dynamics of the augmented-armature model.
+        """
+        return self.f0 - self.velocity_gain * np.asarray(v, dtype=float)
+
 
 class PMSMActuator:
     """A bank of ``n`` identical PMSM actuators: current PI, inverter, q-axis winding.
@@ -389,7 +398,10 @@ class PMSMActuator:
         i0 = as_vector(i_ref, self.n, "i_ref [A]")
         bv = as_vector(current_per_velocity, self.n, "current_per_velocity [A s/m]")
         bs = as_vector(current_per_position, self.n, "current_per_position [A/m]")
-        blk = self.block(dt)
+        return self._implicit_force(i0, bv, bs, self.block(dt))
+
+    def _implicit_force(self, i0: np.ndarray, bv: np.ndarray, bs: np.ndarray,
+                        blk: ZOHBlock) -> ImplicitForce:
         fpa, r = self.motor.force_per_amp, self.motor.screw_ratio
         per_iref = fpa * blk.lam[2, 0]  # [N/A]
         per_w = fpa * blk.lam[2, 1]  # [N s/rad], negative: back-EMF opposes the speed
@@ -412,10 +424,12 @@ class PMSMActuator:
             PusupuError: No :meth:`implicit_force` call is pending.
             InputError: Wrong shape or NaN/inf.
         """
+        return self._commit(as_vector(v_new, self.n, "v_new [m/s]"))
+
+    def _commit(self, v: np.ndarray) -> ActuatorOutput:
         if self._pending is None:
             raise PusupuError("PMSMActuator.commit() needs a preceding implicit_force() for "
                               "the same step")
-        v = as_vector(v_new, self.n, "v_new [m/s]")
         h, i0, b = self._pending
         self._pending = None
         return self._advance(self.block(h), i0 - b * v, self.motor.screw_ratio * v)

@@ -100,7 +100,7 @@ class PositionServo(Controller):
         self.dt = check_step(dt)
         self.speed_feedforward = bool(speed_feedforward)
         self._xw = np.zeros(self.n)
-        self._pending: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[float, np.ndarray, np.ndarray] | None = None
 
     @property
     def speed_integral(self) -> np.ndarray:
@@ -143,24 +143,26 @@ class PositionServo(Controller):
             raise InputError("PositionServo.step(theta_ref, theta, w[, w_ref]): pass the motor "
                              f"speed w [rad/s] (and optionally w_ref), got {len(extra)} extras")
         w_ff = extra[1] if len(extra) == 2 else None
-        return self._explicit(reference, measurement, extra[0], w_ff, self.dt)
+        return self._explicit(as_vector(reference, self.n, "theta_ref [rad]"),
+                              as_vector(measurement, self.n, "theta [rad]"),
+                              as_vector(extra[0], self.n, "w [rad/s]"),
+                              self._feedforward(w_ff), self.dt)
 
-    def _speed_reference(self, theta_ref: object, theta: np.ndarray,
-                         w_ff: object) -> np.ndarray:
-        kp = self.controller.position_kp
-        w_ref = kp * (as_vector(theta_ref, self.n, "theta_ref [rad]") - theta)
-        if self.speed_feedforward:
-            if w_ff is None:
-                raise InputError("speed_feedforward is on: pass the reference speed w_ref "
-                                 "[rad/s]")
-            w_ref = w_ref + as_vector(w_ff, self.n, "w_ref [rad/s]")
-        return w_ref
+    def _feedforward(self, w_ff: object) -> np.ndarray | None:
+        if not self.speed_feedforward:
+            return None
+        if w_ff is None:
+            raise InputError("speed_feedforward is on: pass the reference speed w_ref [rad/s]")
+        return as_vector(w_ff, self.n, "w_ref [rad/s]")
 
-    def _explicit(self, theta_ref: object, theta: object, w: object, w_ff: object,
-                  dt: float) -> np.ndarray:
-        th = as_vector(theta, self.n, "theta [rad]")
-        w_ = as_vector(w, self.n, "w [rad/s]")
-        e_w = self._speed_reference(theta_ref, th, w_ff) - w_
+    def _speed_reference(self, theta_ref: np.ndarray, theta: np.ndarray,
+                         w_ff: np.ndarray | None) -> np.ndarray:
+        w_ref = self.controller.position_kp * (theta_ref - theta)
+        return w_ref if w_ff is None else w_ref + w_ff
+
+    def _explicit(self, theta_ref: np.ndarray, theta: np.ndarray, w: np.ndarray,
+                  w_ff: np.ndarray | None, dt: float) -> np.ndarray:
+        e_w = self._speed_reference(theta_ref, theta, w_ff) - w
         c = self.controller
         i_ref = c.speed_kv * (e_w + self._xw / c.speed_tv)
         self._xw = self._xw + dt * e_w
@@ -183,13 +185,17 @@ class PositionServo(Controller):
         Returns:
             The affine current law.
         """
-        h = check_step(dt)
-        th = as_vector(theta, self.n, "theta [rad]")
-        e0 = self._speed_reference(theta_ref, th, w_ref)  # e_w at w_new = 0
+        return self._implicit_current(as_vector(theta_ref, self.n, "theta_ref [rad]"),
+                                      as_vector(theta, self.n, "theta [rad]"),
+                                      self._feedforward(w_ref), check_step(dt))
+
+    def _implicit_current(self, theta_ref: np.ndarray, th: np.ndarray,
+                          w_ff: np.ndarray | None, h: float) -> ImplicitCurrent:
+        e0 = self._speed_reference(theta_ref, th, w_ff)  # e_w at w_new = 0
         c = self.controller
         g = c.speed_kv * (1.0 + h / c.speed_tv)
         i0 = g * e0 + c.speed_kv * self._xw / c.speed_tv
-        self._pending = (h, th, e0, self._xw.copy())
+        self._pending = (h, e0, self._xw.copy())
         return ImplicitCurrent(i0=i0, per_speed=np.full(self.n, g),
                                per_angle=np.full(self.n, g * c.position_kp), dt=h)
 
@@ -199,10 +205,12 @@ class PositionServo(Controller):
         Raises:
             PusupuError: No :meth:`implicit_current` call is pending.
         """
+        return self._commit(as_vector(w_new, self.n, "w_new [rad/s]"))
+
+    def _commit(self, w: np.ndarray) -> np.ndarray:
         if self._pending is None:
             raise PusupuError("PositionServo.commit() needs a preceding implicit_current()")
-        w = as_vector(w_new, self.n, "w_new [rad/s]")
-        h, _, e0, xw = self._pending
+        h, e0, xw = self._pending
         e_w = e0 - (1.0 + self.controller.position_kp * h) * w
         self._xw = xw + h * e_w
         self._pending = None
@@ -263,8 +271,11 @@ class ServoBank:
         self._pending = False
 
     def _reference_speed(self, v_ref: object) -> np.ndarray | None:
-        if v_ref is None:
+        if not self.servo.speed_feedforward:
             return None
+        if v_ref is None:
+            raise InputError("speed_feedforward is on: pass the reference slider speed v_ref "
+                             "[m/s]")
         return self.motor.screw_ratio * as_vector(v_ref, self.n, "v_ref [m/s]")
 
     def step(self, s_ref: np.ndarray | float, s: np.ndarray | float, v: np.ndarray | float,
@@ -281,14 +292,14 @@ class ServoBank:
         Returns:
             The step-mean ``F_em`` [N] and the end-of-step current.
         """
-        h = check_step(dt)
+        blk = self.actuator.block(dt)
         r = self.motor.screw_ratio
         th_ref = r * as_vector(s_ref, self.n, "s_ref [m]")
         th = r * as_vector(s, self.n, "s [m]")
         w = r * as_vector(v, self.n, "v [m/s]")
-        i_ref = self.servo._explicit(th_ref, th, w, self._reference_speed(v_ref), h)
+        i_ref = self.servo._explicit(th_ref, th, w, self._reference_speed(v_ref), blk.dt)
         self._pending = False
-        return self.actuator.step(i_ref, w, h)
+        return self.actuator._advance(blk, i_ref, w)
 
     def implicit_force(self, s_ref: np.ndarray | float, s: np.ndarray | float, dt: float,
                        v_ref: np.ndarray | float | None = None) -> ImplicitForce:
@@ -304,12 +315,12 @@ class ServoBank:
             ``F = f0 - velocity_gain * v_new`` exactly; see :class:`ImplicitForce`.
         """
         r = self.motor.screw_ratio
-        cur = self.servo.implicit_current(r * as_vector(s_ref, self.n, "s_ref [m]"),
-                                          r * as_vector(s, self.n, "s [m]"), dt,
-                                          self._reference_speed(v_ref))
+        blk = self.actuator.block(dt)
+        cur = self.servo._implicit_current(r * as_vector(s_ref, self.n, "s_ref [m]"),
+                                           r * as_vector(s, self.n, "s [m]"),
+                                           self._reference_speed(v_ref), blk.dt)
         self._pending = True
-        return self.actuator.implicit_force(cur.i0, cur.dt, current_per_velocity=cur.per_speed * r,
-                                            current_per_position=cur.per_angle * r)
+        return self.actuator._implicit_force(cur.i0, cur.per_speed * r, cur.per_angle * r, blk)
 
     def commit(self, v_new: np.ndarray | float) -> ActuatorOutput:
         """Linearly implicit step, part 2: advance with the solved new velocity ``v_new`` [m/s].
@@ -320,9 +331,9 @@ class ServoBank:
         if not self._pending:
             raise PusupuError("ServoBank.commit() needs a preceding implicit_force()")
         v = as_vector(v_new, self.n, "v_new [m/s]")
-        self.servo.commit(self.motor.screw_ratio * v)
+        self.servo._commit(self.motor.screw_ratio * v)
         self._pending = False
-        return self.actuator.commit(v)
+        return self.actuator._commit(v)
 
 
 def closed_loop_state_space(motor: MotorParams, controller: ControllerParams, mass: float,
