@@ -167,3 +167,12 @@ def test_fk_inconsistent_sliders_raise(robot):
     s[1] -= 0.02
     with pytest.raises(ConvergenceError, match="sample 0"):
         robot.forward_kinematics(s)
+
+
+def test_pose_from_middle_joints_inverts_the_branch(robot):
+    """The middle branch's forward kinematics recovers the pose from its joint values."""
+    from pusupu.kinematics import pose_from_middle_joints
+
+    pose, _, _ = random_states(robot, 100, seed=6)
+    q, _, _ = robot.tree_state(pose)
+    assert np.max(np.abs(pose_from_middle_joints(q[:, :5]) - pose)) < 1e-12

@@ -508,3 +508,24 @@ def forward_kinematics(robot: Robot, sliders: np.ndarray, guess: np.ndarray | No
                                f"(inconsistent slider values or outside the workspace)")
     check_workspace(robot, x)
     return x[0] if single else x
+
+
+def pose_from_middle_joints(q_middle: np.ndarray) -> np.ndarray:
+    """Platform pose from the middle UPU branch's joint values (its forward kinematics).
+
+    Args:
+        q_middle: (theta1, theta2 [rad], d [m], theta4, theta5 [rad]), shape (N, 5) or (5,).
+
+    Returns:
+        Poses (x, y, z [m], alpha, beta [rad]) of shape (N, 5) (or (5,)), with
+        R = Rx(th1) Ry(th2 + th4) Rx(th5) = Rx(alpha) Ry(beta) Rz(gamma).
+    """
+    qm, single = as_batch(q_middle, 5, "q_middle")
+    th1, th2, d, th4, th5 = qm.T
+    zero = np.zeros_like(th1)
+    s = np.stack([-np.sin(th2), np.sin(th1) * np.cos(th2), -np.cos(th1) * np.cos(th2)], axis=1)
+    R = rotation(th1, th2 + th4, zero) @ rotation(th5, zero, zero)
+    alpha = np.arctan2(-R[:, 1, 2], R[:, 2, 2])
+    beta = np.arcsin(np.clip(R[:, 0, 2], -1.0, 1.0))
+    pose = np.concatenate([d[:, None] * s, alpha[:, None], beta[:, None]], axis=1)
+    return pose[0] if single else pose
