@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ...errors import PusupuError
+from ..errors import PusupuError
 
 
 class IdentificationError(PusupuError, ValueError):

@@ -41,7 +41,7 @@ def triangular_memberships(u: np.ndarray | float, k: int) -> np.ndarray:
 
 
 def cell_coordinates(u: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Locate normalised points in the grid: lower set index and position in the cell.
+    r"""Locate normalised points in the grid: lower set index and position in the cell.
 
     Args:
         u: Normalised inputs in [0, 1], of shape (N, n).
@@ -50,7 +50,7 @@ def cell_coordinates(u: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.n
     Returns:
         ``(j0, t)``, both of shape (N, n): ``j0`` (int64) is the 0-based index of the lower of
         the two active sets, in [0, K_i - 2]; ``t`` in [0, 1] is the position between their
-        centres, so that :math:`\\mu_{j0} = 1 - t` and :math:`\\mu_{j0+1} = t`.
+        centres, so that :math:`\mu_{j0} = 1 - t` and :math:`\mu_{j0+1} = t`.
     """
     s = u * (sizes - 1)
     j0 = np.minimum(s.astype(np.int64), sizes - 2)  # s >= 0, so truncation is floor

@@ -1,0 +1,313 @@
+"""Benchmarks of the T-S fuzzy identification layer (paper Sect. 3).
+
+Synthetic data with the shape of the real problem: 1400 training poses (7 s at 200 Hz) along
+a smooth multi-sine trajectory of the platform (x, y, z [m], alpha, beta [rad]) and six
+smooth nonlinear driving forces [N]; the held-out set is the same trajectory at the
+midpoints between training samples ("near"), and the next 7 s of the trajectory ("far": a
+different path through the same box, partly outside the trained cells). Each measurement
+first checks its result (train RMSE, single-pose == batch) and only then counts its time.
+
+Run ``python benchmarks/bench_identification.py [--quick]``; :func:`run` returns the numbers.
+pyFUME (optional, ``pip install pyfume``) is timed as a peer when importable.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import math
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from pusupu.identification import (
+    DEFAULT_PARTITIONS,
+    PAPER_PARTITIONS,
+    BranchForceModels,
+    IdentificationWarning,
+    UnderdeterminedWarning,
+)
+
+RATE = 200.0  # [Hz] sampling rate of the training data
+DURATION = 7.0  # [s] length of the training trajectory
+#: Train NRMSE bound (RMSE / std of the force) every branch must meet before its time counts.
+TRAIN_NRMSE_MAX = {DEFAULT_PARTITIONS: 0.02, PAPER_PARTITIONS: 0.02}
+SINGLE_VS_BATCH = 1e-9  # [-] relative agreement of the single-pose and batch paths
+
+
+def poses_at(t: np.ndarray) -> np.ndarray:
+    """Platform poses along the benchmark trajectory.
+
+    Args:
+        t: Times in [s], of shape (N,).
+
+    Returns:
+        Poses of shape (N, 5): x, y, z [m], alpha, beta [rad].
+    """
+    w = 2.0 * np.pi
+    return np.column_stack([
+        0.03 * np.sin(w * 0.31 * t) + 0.01 * np.sin(w * 1.13 * t),
+        0.03 * np.sin(w * 0.47 * t + 1.0),
+        0.50 + 0.02 * np.sin(w * 0.23 * t + 0.4) * np.cos(w * 0.61 * t),
+        0.12 * np.sin(w * 0.37 * t + 2.0),
+        0.10 * np.sin(w * 0.53 * t + 0.5) + 0.02 * np.sin(w * 1.7 * t),
+    ])
+
+
+def forces_at(poses: np.ndarray) -> np.ndarray:
+    """Six smooth nonlinear driving forces of the poses (a stand-in for Kane's model).
+
+    Args:
+        poses: Poses of shape (N, 5).
+
+    Returns:
+        Forces of shape (N, 6) in [N].
+    """
+    x, y, z, a, b = poses.T
+    phase = 2.0 * np.pi * np.arange(6) / 6.0
+    cols = []
+    for i, ph in enumerate(phase):
+        cols.append(900.0 + 4e3 * (np.cos(ph) * x + np.sin(ph) * y)
+                    + 2e4 * (z - 0.5) ** 2 * (1 + i % 2)
+                    + 300.0 * np.sin(12.0 * a + ph) * np.cos(8.0 * b)
+                    + 150.0 * np.tanh(20.0 * (x * np.sin(ph) - y * np.cos(ph)))
+                    + 80.0 * np.cos(15.0 * b - ph))
+    return np.column_stack(cols)
+
+
+def synthetic_problem(far: bool = False
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Training and held-out poses and forces.
+
+    Args:
+        far: Held-out set from the next 7 s of the trajectory instead of the midpoints.
+
+    Returns:
+        ``(poses_train (1400, 5), forces_train (1400, 6), poses_held (1400, 5),
+        forces_held (1400, 6))``.
+    """
+    t = np.arange(int(round(DURATION * RATE))) / RATE
+    p_train = poses_at(t)
+    p_held = poses_at(t + DURATION) if far else poses_at(t + 0.5 / RATE)
+    return p_train, forces_at(p_train), p_held, forces_at(p_held)
+
+
+def _best_of(fn, repeats: int) -> tuple[float, object]:
+    best, out = math.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - start)
+    return best, out
+
+
+def _held_out_rmse(predict, poses: np.ndarray, forces: np.ndarray) -> float:
+    with warnings.catch_warnings():  # held-out poses may leave the range or trained cells
+        warnings.simplefilter("ignore", IdentificationWarning)
+        return float(np.sqrt(np.mean((predict(poses) - forces) ** 2)))
+
+
+def _coverage(models: BranchForceModels, poses: np.ndarray) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentificationWarning)
+        return models.rule_base.coverage(poses)
+
+
+def bench_fit(partitions: tuple[int, ...], quick: bool) -> tuple[float, BranchForceModels]:
+    """Time the fit of six branches (RLS, information form) on the training data.
+
+    Args:
+        partitions: Fuzzy sets per input.
+        quick: Fewer repeats.
+
+    Returns:
+        ``(best wall time [s], fitted models)``.
+    """
+    poses, forces, _, _ = synthetic_problem()
+
+    def fit() -> BranchForceModels:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UnderdeterminedWarning)  # the paper preset is
+            return BranchForceModels.fit(poses, forces, partitions, method="rls")
+
+    models = fit()
+    worst = max(m.nrmse for m in models.train_metrics)
+    assert worst < TRAIN_NRMSE_MAX[partitions], f"{partitions}: train NRMSE {worst:.3g}"
+    seconds, models = _best_of(fit, 2 if quick else 5)
+    return seconds, models  # type: ignore[return-value]
+
+
+def bench_predict(models: BranchForceModels, quick: bool) -> float:
+    """Time one single-pose prediction of the six forces.
+
+    Args:
+        models: Fitted models.
+        quick: Fewer calls.
+
+    Returns:
+        Best mean time per call in [us].
+    """
+    poses, _, _, _ = synthetic_problem()
+    probe = poses[::97]
+    batch = models.predict(probe)
+    for p, ref in zip(probe, batch, strict=True):
+        single = models.predict(p)
+        assert np.allclose(single, ref, rtol=SINGLE_VS_BATCH, atol=0.0)
+    x = probe[3].copy()
+    calls = 2_000 if quick else 20_000
+    best = math.inf
+    for _ in range(3 if quick else 7):
+        start = time.perf_counter()
+        for _ in range(calls):
+            models.predict(x)
+        best = min(best, (time.perf_counter() - start) / calls)
+    return best * 1e6
+
+
+def floor_numpy_call_us() -> float:
+    """Time of one trivial numpy call on a (5,) array, the floor of any numpy-based path.
+
+    Returns:
+        Best mean time per call in [us].
+    """
+    x = np.ones(5)
+    best = math.inf
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(20_000):
+            np.add(x, x)
+        best = min(best, (time.perf_counter() - start) / 20_000)
+    return best * 1e6
+
+
+def bench_pyfume(quick: bool) -> dict[str, float]:
+    """Fit six branches with pyFUME (FCM clustering, first-order Sugeno) on the same data.
+
+    pyFUME gets the inputs normalised by the training ranges (as our models) and clusters
+    on z-scored forces (raw forces would dominate the distances); its consequents are fitted
+    to the raw forces. ``nr_clus = 5`` is the paper's "c = 5 rules" read literally.
+
+    Args:
+        quick: Only ``nr_clus = 5`` and fewer held-out samples for its slow predictor.
+
+    Returns:
+        ``pyfume_fit_s`` (six branches), ``pyfume_heldout_rmse_N`` and
+        ``pyfume_heldout_far_rmse_N`` (worst branch, [N]), ``pyfume_predict_us`` (one force,
+        one pose, through simpful); keys for 20 clusters end in ``_c20``. NaNs with
+        ``pyfume_available = 0`` when pyFUME cannot be imported.
+    """
+    keys = ("pyfume_fit_s", "pyfume_heldout_rmse_N", "pyfume_heldout_far_rmse_N",
+            "pyfume_predict_us")
+    try:
+        with contextlib.redirect_stdout(io.StringIO()):
+            import pyfume
+    except Exception as exc:  # any import failure (missing, broken pins) means: skip
+        print(f"pyFUME skipped: cannot import it ({exc!r}); `pip install pyfume` (note: it "
+              "pins old numpy/scipy, install with --no-deps into this venv)", file=sys.stderr)
+        return {"pyfume_available": 0.0, **{k: math.nan for k in keys}}
+    p_train, f_train, p_near, f_near = synthetic_problem()
+    _, _, p_far, f_far = synthetic_problem(far=True)
+    lo, hi = p_train.min(0), p_train.max(0)
+    x_train = (p_train - lo) / (hi - lo)
+    step = 10 if quick else 2  # simpful infers one sample at a time (about 1 ms each)
+    held = {"": (np.clip((p_near - lo) / (hi - lo), 0, 1)[::step], f_near[::step]),
+            "_far": (np.clip((p_far - lo) / (hi - lo), 0, 1)[::step], f_far[::step])}
+    names = [f"x{i}" for i in range(5)]
+    out: dict[str, float] = {"pyfume_available": 1.0}
+    for n_clusters in (5,) if quick else (5, 20):
+        start = time.perf_counter()
+        fitted = []
+        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for j in range(f_train.shape[1]):
+                y = f_train[:, j]
+                _, partition, _ = pyfume.Clusterer(
+                    x_train=x_train, y_train=(y - y.mean()) / y.std(),
+                    nr_clus=n_clusters).cluster(method="fcm")
+                antecedents = pyfume.AntecedentEstimator(
+                    x_train=x_train, partition_matrix=partition).determineMF()
+                strengths = pyfume.FireStrengthCalculator(
+                    antecedent_parameters=antecedents, nr_clus=n_clusters,
+                    variable_names=names).calculate_fire_strength(data=x_train)
+                consequents = pyfume.ConsequentEstimator(
+                    x_train=x_train, y_train=y, firing_strengths=strengths).suglms()
+                fitted.append(pyfume.SugenoFISBuilder(
+                    antecedent_sets=antecedents, consequent_parameters=consequents,
+                    variable_names=names, save_simpful_code=False).get_model())
+        fit_s = time.perf_counter() - start
+        suffix = "" if n_clusters == 5 else f"_c{n_clusters}"
+        out[f"pyfume_fit_s{suffix}"] = fit_s
+        predict_s = math.inf
+        for which, (x_held, f_held) in held.items():
+            rmse = []
+            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                for j, model in enumerate(fitted):
+                    tester = pyfume.SugenoFISTester(model=model, test_data=x_held,
+                                                    variable_names=names)
+                    start = time.perf_counter()
+                    pred, _ = tester.predict()
+                    predict_s = min(predict_s,
+                                    (time.perf_counter() - start) / x_held.shape[0])
+                    rmse.append(float(np.sqrt(np.mean((pred - f_held[:, j]) ** 2))))
+            out[f"pyfume_heldout{which}_rmse_N{suffix}"] = max(rmse)
+        out[f"pyfume_predict_us{suffix}"] = predict_s * 1e6
+    return out
+
+
+def run(quick: bool = False) -> dict[str, float]:
+    """Run every benchmark of this file.
+
+    Args:
+        quick: Fewer repeats and a reduced pyFUME comparison (for CI smoke runs).
+
+    Returns:
+        Numbers with stable keys: ``identify_fit_s`` and ``predict_us`` (default partition),
+        ``identify_fit_paper_s`` and ``predict_paper_us`` (paper preset, K = 5), train and
+        held-out RMSE [N] (worst branch), the numpy floor and ratios to it, and the pyFUME
+        peer numbers (NaN when pyFUME is not installed).
+    """
+    _, _, p_held, f_held = synthetic_problem()
+    _, _, p_far, f_far = synthetic_problem(far=True)
+    floor_us = floor_numpy_call_us()
+    fit_s, models = bench_fit(DEFAULT_PARTITIONS, quick)
+    fit_paper_s, paper = bench_fit(PAPER_PARTITIONS, quick)
+    predict_us = bench_predict(models, quick)
+    predict_paper_us = bench_predict(paper, quick)
+    result = {
+        "identify_fit_s": fit_s,
+        "predict_us": predict_us,
+        "identify_fit_paper_s": fit_paper_s,
+        "predict_paper_us": predict_paper_us,
+        "numpy_call_floor_us": floor_us,
+        "predict_over_floor": predict_us / floor_us,
+        "train_rmse_N": max(m.rmse for m in models.train_metrics),
+        "train_rmse_paper_N": max(m.rmse for m in paper.train_metrics),
+        "heldout_rmse_N": _held_out_rmse(models.predict, p_held, f_held),
+        "heldout_rmse_paper_N": _held_out_rmse(paper.predict, p_held, f_held),
+        "heldout_far_rmse_N": _held_out_rmse(models.predict, p_far, f_far),
+        "heldout_far_rmse_paper_N": _held_out_rmse(paper.predict, p_far, f_far),
+        "far_coverage": float(_coverage(models, p_far).mean()),
+        "far_coverage_paper": float(_coverage(paper, p_far).mean()),
+        "force_std_N": float(f_held.std(axis=0).min()),
+        "n_rules": float(models.rule_base.n_rules),
+        "n_rules_paper": float(paper.rule_base.n_rules),
+    }
+    result.update(bench_pyfume(quick))
+    return result
+
+
+def main() -> None:
+    """Print the benchmark numbers as a two-column table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats")
+    args = parser.parse_args()
+    for key, value in run(args.quick).items():
+        print(f"{key:32s} {value:12.5g}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""The ``.npz`` file format of identified models (arrays + one JSON metadata string).
+
+Floats are stored in binary (float64), so a load reproduces predictions bit for bit. No
+pickles: files load with ``allow_pickle=False``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import IdentificationError
+from .metrics import FitMetrics
+from .rule_base import RuleBase
+
+FORMAT = "pusupu.ts_fuzzy"
+VERSION = 1
+
+
+def npz_path(path: str | os.PathLike) -> Path:
+    """The path numpy writes for ``path``: ``.npz`` appended when missing.
+
+    Args:
+        path: Requested file path.
+
+    Returns:
+        The actual path.
+    """
+    p = Path(path)
+    return p if p.suffix == ".npz" else p.with_name(p.name + ".npz")
+
+
+def save_models(path: str | os.PathLike, rule_base: RuleBase, consequents: np.ndarray,
+                output_names: Sequence[str], output_units: Sequence[str],
+                train_metrics: Sequence[FitMetrics | None], fit_time_s: float | None) -> Path:
+    """Write models sharing one rule base to an ``.npz`` file.
+
+    Args:
+        path: File path (``.npz`` is appended when missing).
+        rule_base: The shared rule base.
+        consequents: Consequents of shape (R, n_active + 1, m).
+        output_names: Names of the m outputs.
+        output_units: Units of the m outputs.
+        train_metrics: Training metrics per output (None entries allowed).
+        fit_time_s: Wall time of the fit in [s], or None.
+
+    Returns:
+        The path written.
+    """
+    meta = {"format": FORMAT, "version": VERSION, **rule_base.to_metadata(),
+            "output_names": list(output_names), "output_units": list(output_units),
+            "train_metrics": [m.to_dict() if m is not None else None for m in train_metrics],
+            "fit_time_s": fit_time_s}
+    out = npz_path(path)
+    np.savez(out, meta=np.array(json.dumps(meta)), consequents=consequents,
+             **rule_base.to_arrays())
+    return out
+
+
+def load_models(path: str | os.PathLike) -> tuple[RuleBase, np.ndarray, dict]:
+    """Read a file written by :func:`save_models`.
+
+    Args:
+        path: File path.
+
+    Returns:
+        ``(rule_base, consequents of shape (R, n_active + 1, m), metadata)``; the metadata's
+        ``train_metrics`` entries are :class:`FitMetrics` or None.
+
+    Raises:
+        IdentificationError: If the file is not a pusupu T-S model file of a known version.
+    """
+    with np.load(npz_path(path), allow_pickle=False) as f:
+        arrays = {k: f[k] for k in f.files}
+    try:
+        meta = json.loads(str(arrays.pop("meta")))
+        ok = meta.get("format") == FORMAT
+    except (KeyError, ValueError):
+        ok = False
+    if not ok:
+        raise IdentificationError(f"{path} is not a pusupu T-S fuzzy model file")
+    if meta["version"] != VERSION:
+        raise IdentificationError(f"{path} has format version {meta['version']}; this pusupu "
+                                  f"reads version {VERSION}")
+    meta["train_metrics"] = [FitMetrics(**m) if m is not None else None
+                             for m in meta["train_metrics"]]
+    return RuleBase.from_arrays(arrays, meta), arrays["consequents"], meta
