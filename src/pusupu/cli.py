@@ -128,6 +128,110 @@ def _info_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
+# --------------------------------------------------------------------------- check
+#: Tolerances of `pusupu check` (relative force error, closure residual [m]).
+CHECK_FORCE_TOL = 1e-9
+CHECK_CLOSURE_TOL = 1e-10
+
+
+@command("check", "Kane vs Pinocchio discrepancy and closure residuals; exit 1 past tolerance")
+def _check(args: argparse.Namespace) -> int:
+    from .dynamics import KaneModel, PinocchioModel
+    from .robot import load_robot
+    from .trajectory import reference_trajectory, validation_trajectory
+
+    robot = load_robot(args.params)
+    kane, pm = KaneModel(robot), PinocchioModel(robot)
+    rng = np.random.default_rng(args.seed)
+    box = np.array([0.05, 0.05, 0.05, 0.10, 0.10])
+    n = args.samples
+    random = (robot.home_pose + rng.uniform(-1, 1, (n, 5)) * box,
+              rng.normal(size=(n, 5)) * np.array([0.05, 0.05, 0.05, 0.2, 0.2]),
+              rng.normal(size=(n, 5)) * np.array([0.5, 0.5, 0.5, 2.0, 2.0]))
+    sets = {"reference": reference_trajectory(robot), "validation": validation_trajectory(robot)}
+    cases = {k: (t.pose, t.vel, t.acc) for k, t in sets.items()}
+    cases["random"] = random
+    report: dict = {"cases": {}}
+    worst_f, worst_c = 0.0, 0.0
+    for name, (p, v, a) in cases.items():
+        rk, rp = kane.inverse_dynamics(p, v, a), pm.inverse_dynamics(p, v, a)
+        rel = float(np.max(np.abs(rk.forces - rp.forces)) / np.max(np.abs(rp.forces)))
+        n_err = float(np.max(np.abs(rk.internal_direction - rp.internal_direction)))
+        res = pm.closure_residuals(*pm.full_state(p, v, a)).max_norms()
+        report["cases"][name] = {
+            "samples": int(p.shape[0]), "max_rel_force_error": rel,
+            "max_internal_direction_error": n_err, "max_closure_residual_m": res[0],
+            "max_closure_velocity_residual_m_s": res[1],
+            "max_closure_acceleration_residual_m_s2": res[2],
+            "max_abs_force_N": float(np.max(np.abs(rp.forces)))}
+        worst_f, worst_c = max(worst_f, rel, n_err), max(worst_c, res[0])
+    report["max_rel_force_error"] = worst_f
+    report["max_closure_residual_m"] = worst_c
+    report["tolerances"] = {"force": CHECK_FORCE_TOL, "closure_m": CHECK_CLOSURE_TOL}
+    ok = worst_f < CHECK_FORCE_TOL and worst_c < CHECK_CLOSURE_TOL
+    report["ok"] = ok
+    if args.json:
+        _print_json(report)
+    else:
+        for name, c in report["cases"].items():
+            print(f"{name:>10}: {c['samples']:5d} states, max |u*| {c['max_abs_force_N']:.1f} N, "
+                  f"Kane vs Pinocchio {c['max_rel_force_error']:.2e} (rel), closure "
+                  f"{c['max_closure_residual_m']:.1e} m")
+        print("OK" if ok else "FAILED: a discrepancy exceeds its tolerance")
+    return 0 if ok else 1
+
+
+@arguments("check")
+def _check_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
+    p.add_argument("--samples", type=int, default=200, help="random states (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the random states")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+# --------------------------------------------------------------------------- bench
+def _import_benchmarks():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "benchmarks" / "run.py").exists():
+        from .errors import PusupuError
+
+        raise PusupuError(f"benchmarks/ not found next to src/ ({root}); run from a source "
+                          "checkout installed with `pip install -e .`")
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    from benchmarks import run as bench_run
+
+    return bench_run
+
+
+@command("bench", "benchmark harness: medians and ratios against floors measured in the run")
+def _bench(args: argparse.Namespace) -> int:
+    bench_run = _import_benchmarks()
+    only = tuple(f"bench_{m}" for m in args.only.split(",")) if args.only else None
+    results = bench_run.run_all(quick=args.quick, only=only)
+    flat = {k: v for r in results.values() for k, v in r.items() if k != "bench_wall_s"}
+    flat["quick"] = args.quick
+    if args.json:
+        _print_json(flat)
+        return 0
+    for module, numbers in results.items():
+        print(f"{module} ({numbers['bench_wall_s']:.1f} s)")
+        for key, value in numbers.items():
+            if key != "bench_wall_s":
+                print(f"  {key:<34} {value:.4g}" if isinstance(value, float)
+                      else f"  {key:<34} {value}")
+    return 0
+
+
+@arguments("bench")
+def _bench_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quick", action="store_true", help="smaller sizes, fewer repeats")
+    p.add_argument("--only", default=None, help="comma list: dynamics,identification,simulation")
+    p.add_argument("--json", action="store_true", help="print JSON with stable keys")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered sub-command."""
     parser = argparse.ArgumentParser(prog="pusupu", description=__doc__)

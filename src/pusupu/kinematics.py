@@ -139,7 +139,7 @@ class PlatformMotion:
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.einsum("...k,...k->...", a, b)
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
 
 def _middle_angles(P: np.ndarray, Pd: np.ndarray, Pdd: np.ndarray):
@@ -248,16 +248,16 @@ def platform_motion(robot: Robot, pose: np.ndarray, vel: np.ndarray | None = Non
     W[:, :, 4] = Jd[:, :, 1]
     W += Jd[:, :, 2, None] * grad[:, None, :]
     rates = np.stack([vel[:, 3], vel[:, 4], gd], axis=1)
-    omega = np.einsum("nij,nj->ni", Jd, rates)
+    omega = (Jd @ rates[:, :, None])[:, :, 0]
     ca, sa = np.cos(alpha), np.sin(alpha)
     cb, sb = np.cos(beta), np.sin(beta)
     ad, bd = vel[:, 3], vel[:, 4]
     c1d = np.stack([np.zeros(N), -sa * ad, ca * ad], axis=1)
     c2d = np.stack([cb * bd, -ca * cb * ad + sa * sb * bd, -sa * cb * ad - ca * sb * bd], axis=1)
-    epsilon = (np.einsum("nij,nj->ni", Jd, np.stack([acc[:, 3], acc[:, 4], gdd], axis=1))
+    epsilon = ((Jd @ np.stack([acc[:, 3], acc[:, 4], gdd], axis=1)[:, :, None])[:, :, 0]
                + c1d * bd[:, None] + c2d * gd[:, None])
 
-    rho = np.einsum("nij,kj->nki", R, robot.hinge_local)
+    rho = np.swapaxes(R @ robot.hinge_local.T, 1, 2)
     B = P[:, None, :] + rho
     w = omega[:, None, :]
     B_dot = Pd[:, None, :] + _cross(w, rho)
@@ -285,7 +285,7 @@ def platform_motion(robot: Robot, pose: np.ndarray, vel: np.ndarray | None = Non
     # J_H row i = (e_i^T E - (e_i x rho_i)^T W) / e_iz  (from n_i . (B_dot - A_dot) = 0).
     jac = np.zeros((N, 6, 5))
     jac[:, :, :3] = e
-    jac -= np.einsum("nki,nij->nkj", _cross(e, rho), W)
+    jac -= _cross(e, rho) @ W
     jac /= h[:, :, None]
 
     # Lower U of the middle branch: R = Rx(th1) Ry(th2) Ry(th4) Rx(th5).
@@ -293,7 +293,7 @@ def platform_motion(robot: Robot, pose: np.ndarray, vel: np.ndarray | None = Non
     ey = np.stack([np.zeros(N), c1, s1], axis=1)  # Rx(th1) y
     ex = R[:, :, 0]  # the platform x axis, fixed after the th4 joint
     Rupper = rotation(th1, th2, np.zeros(N))
-    M = np.einsum("nji,njk->nik", Rupper, R)  # Ry(th4) Rx(th5)
+    M = np.swapaxes(Rupper, 1, 2) @ R  # Ry(th4) Rx(th5)
     th4 = np.arctan2(-M[:, 2, 0], M[:, 0, 0])
     th5 = np.arctan2(-M[:, 1, 2], M[:, 1, 1])
     xhat = np.broadcast_to(np.array([1.0, 0.0, 0.0]), (N, 3))
@@ -421,13 +421,39 @@ def workspace_report(robot: Robot, pose: np.ndarray,
                            condition=cond, valid=valid)
 
 
+def _valid_fast(robot: Robot, motion: PlatformMotion) -> bool:
+    """Cheap sufficient test that every pose is valid.
+
+    cond(J) <= sqrt(trace(J^T J) trace((J^T J)^-1)) (Frobenius norms of J and its
+    pseudo-inverse), so when that upper bound is below the limit no eigenvalues are needed.
+    """
+    g = robot.params.geometry
+    B, rail = motion.B, robot.rail_xy
+    dx, dy = B[:, :, 0] - rail[None, :, 0], B[:, :, 1] - rail[None, :, 1]
+    reach = g.link_length - np.sqrt(dx * dx + dy * dy)
+    s = motion.sliders
+    if not (np.all(reach > g.min_reach_margin) and np.all(s > g.slider_min)
+            and np.all(s < g.slider_max)):
+        return False
+    Js = motion.jacobian * robot.jacobian_scale
+    JtJ = np.swapaxes(Js, 1, 2) @ Js
+    with np.errstate(all="ignore"):
+        tr_inv = np.trace(np.linalg.inv(JtJ), axis1=1, axis2=2)
+    bound = np.sqrt(np.trace(JtJ, axis1=1, axis2=2) * tr_inv)
+    return bool(np.all(bound < g.max_condition))
+
+
 def check_workspace(robot: Robot, pose: np.ndarray,
-                    motion: PlatformMotion | None = None) -> WorkspaceReport:
-    """Raise :class:`WorkspaceError` for the first invalid pose of a batch; else the report.
+                    motion: PlatformMotion | None = None) -> WorkspaceReport | None:
+    """Raise :class:`WorkspaceError` for the first invalid pose of a batch.
 
     The error names the sample, the legs that violate a bound, the pose and the margin.
-    ``motion`` may pass kinematics already computed for ``pose``.
+    ``motion`` may pass kinematics already computed for ``pose``; then, when a cheap
+    sufficient test shows every pose valid, nothing more is computed and ``None`` is returned.
+    Otherwise the full :class:`WorkspaceReport` is returned.
     """
+    if motion is not None and _valid_fast(robot, motion):
+        return None
     rep = workspace_report(robot, pose, motion)
     if rep.valid.all():
         return rep

@@ -7,11 +7,16 @@ from .base import (
     PlatformWrench,
     min_norm_solution,
 )
+from .kane import KaneModel
+from .pinocchio_model import ConstraintSettings, PinocchioModel
 
 __all__ = [
     "INTERNAL_SIGN_REFERENCE",
+    "ConstraintSettings",
     "InverseDynamicsModel",
     "InverseDynamicsResult",
+    "KaneModel",
+    "PinocchioModel",
     "PlatformWrench",
     "min_norm_solution",
 ]

@@ -95,12 +95,13 @@ def min_norm_solution(G: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.nd
     """
     GT = np.swapaxes(G, 1, 2)
     GGt = G @ GT
-    u = np.einsum("nij,nj->ni", GT, np.linalg.solve(GGt, rhs[..., None])[..., 0])
-    # Project the sign reference onto the null space: n = (I - G^T (G G^T)^-1 G) e / |.|.
-    e = np.broadcast_to(INTERNAL_SIGN_REFERENCE, rhs.shape[:1] + (6,))
-    ge = np.einsum("nij,nj->ni", G, e)
-    pe = e - np.einsum("nij,nj->ni", GT, np.linalg.solve(GGt, ge[..., None])[..., 0])
-    n = pe / np.linalg.norm(pe, axis=1, keepdims=True)
+    # Project the sign reference e onto the null space, n = (I - G^T (G G^T)^-1 G) e / |.|,
+    # solving for u* and the projection with one factorisation.
+    ge = G @ INTERNAL_SIGN_REFERENCE
+    y = GT @ np.linalg.solve(GGt, np.stack([rhs, ge], axis=2))
+    u = y[:, :, 0]
+    pe = INTERNAL_SIGN_REFERENCE - y[:, :, 1]
+    n = pe / np.sqrt((pe * pe).sum(axis=1, keepdims=True))
     return u, n
 
 

@@ -29,8 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import InputError, WorkspaceError
 from ..kinematics import cross
 from ..robot import Robot
+from ..validation import as_batch
 from .base import InverseDynamicsModel, InverseDynamicsResult, PlatformWrench, min_norm_solution
 
 
@@ -141,8 +143,44 @@ class KaneModel(InverseDynamicsModel):
 
     def inverse_dynamics(self, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
                          wrench: PlatformWrench | None = None) -> InverseDynamicsResult:
-        """Minimum-norm slider forces and internal-force direction (see the base class)."""
-        G, rhs, _ = self.generalized_forces(pose, vel, acc, wrench)
-        u, n = min_norm_solution(G, rhs)
+        """Minimum-norm slider forces and internal-force direction (see the base class).
+
+        Large batches are processed in chunks of :attr:`chunk` samples so that the
+        intermediate arrays stay in cache (the result does not depend on the chunking).
+        """
+        pose_b, _ = as_batch(pose, 5, "pose")
+        vel_b, _ = as_batch(vel, 5, "vel")
+        acc_b, _ = as_batch(acc, 5, "acc")
+        N = pose_b.shape[0]
+        if vel_b.shape[0] != N or acc_b.shape[0] != N:
+            raise InputError(f"pose, vel and acc must have the same number of samples, got "
+                             f"{N}, {vel_b.shape[0]}, {acc_b.shape[0]}")
+        if N <= self.chunk:
+            parts = [self._solve(pose_b, vel_b, acc_b, wrench)]
+        else:
+            if wrench is not None:
+                F, M = wrench.batch(N)
+            parts = []
+            for lo in range(0, N, self.chunk):
+                sl = slice(lo, min(N, lo + self.chunk))
+                w = None if wrench is None else PlatformWrench(force=F[sl], moment=M[sl])
+                try:
+                    parts.append(self._solve(pose_b[sl], vel_b[sl], acc_b[sl], w))
+                except WorkspaceError as exc:
+                    if exc.sample is not None:
+                        raise WorkspaceError(str(exc).replace(f"sample {exc.sample}",
+                                                              f"sample {exc.sample + lo}", 1),
+                                             sample=exc.sample + lo, legs=exc.legs,
+                                             pose=exc.pose, margin=exc.margin) from None
+                    raise
+        G, rhs, u, n = (np.concatenate([p[i] for p in parts]) for i in range(4))
         return InverseDynamicsResult(forces=u, internal_direction=n, G=G, rhs=rhs,
                                      closure_forces=None, model=self.name)
+
+    #: Samples per chunk of a large batch.
+    chunk = 2048
+
+    def _solve(self, pose, vel, acc, wrench):
+        G, rhs, _ = self.generalized_forces(pose, vel, acc, wrench)
+        u, n = min_norm_solution(G, rhs)
+        return G, rhs, u, n

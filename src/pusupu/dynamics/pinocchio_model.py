@@ -129,7 +129,7 @@ class ForwardDynamicsResult:
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class PassiveSimulationResult:
     """A closed-loop simulation under constant slider forces.
 
     Attributes:
@@ -700,7 +700,7 @@ class PinocchioModel(InverseDynamicsModel):
 
     def passive_simulation(self, q0: np.ndarray, v0: np.ndarray, duration: float, dt: float,
                            u: np.ndarray | None = None,
-                           closure_limit: float = 1e-3) -> SimulationResult:
+                           closure_limit: float = 1e-3) -> PassiveSimulationResult:
         """Simulate under constant slider forces, without damping (semi-implicit Euler).
 
         With ``u = 0`` the sliders are free: from home the robot drops as one rigid body and
@@ -752,5 +752,5 @@ class PinocchioModel(InverseDynamicsModel):
             q, v, t = q_next, v_next, (k + 1) * dt
         final = self.closure_residuals(q).position
         record(steps, q, v, float(np.max(np.linalg.norm(final, axis=-1))))
-        return SimulationResult(time=np.arange(steps + 1) * dt, q=qs, v=vs, energy=energy,
+        return PassiveSimulationResult(time=np.arange(steps + 1) * dt, q=qs, v=vs, energy=energy,
                                 kinetic=kinetic, closure_error=err, forces=u.copy())

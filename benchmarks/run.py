@@ -1,0 +1,27 @@
+"""Run every benchmark module and collect one flat dict of numbers with stable keys."""
+
+from __future__ import annotations
+
+import importlib
+import time
+
+#: Benchmark modules, in the order they run; each exposes ``run(quick: bool) -> dict``.
+MODULES = ("bench_dynamics", "bench_identification", "bench_simulation")
+
+
+def run_all(quick: bool = False, only: tuple[str, ...] | None = None) -> dict[str, dict]:
+    """Run the benchmark modules; returns {module: {key: value}} plus their wall times."""
+    out: dict[str, dict] = {}
+    for name in MODULES:
+        if only and name not in only:
+            continue
+        try:
+            mod = importlib.import_module(f"benchmarks.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name and exc.name.startswith("benchmarks."):
+                continue  # module not written yet
+            raise
+        t0 = time.perf_counter()
+        out[name] = dict(mod.run(quick=quick))
+        out[name]["bench_wall_s"] = time.perf_counter() - t0
+    return out
