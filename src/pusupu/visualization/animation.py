@@ -1,0 +1,349 @@
+"""Build the Meshcat scene and animation of a robot motion, with every body placed by Pinocchio.
+
+The URDF visuals are loaded by :class:`pinocchio.visualize.MeshcatVisualizer`; each animation
+frame's body placements come from ``pin.forwardKinematics`` + ``pin.updateGeometryPlacements``
+at the tree configuration :meth:`pusupu.robot.Robot.tree_state` gives for that frame's pose,
+so what is drawn is the model that is simulated. The six driving forces are arrows beside the
+rails (length and colour by magnitude; the actual and the theoretical force side by side), and
+the platform centre's path is a line.
+
+Nothing here opens a server: the scene is recorded as Meshcat commands that
+:mod:`pusupu.visualization.static_html` writes into a page or
+:mod:`pusupu.visualization.server` sends to a live viewer.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..robot import SLIDER_JOINTS, Robot
+from .result_file import check_series
+
+if TYPE_CHECKING:
+    import meshcat
+
+#: Meshcat node (under ``/meshcat``) of the robot's visuals: ``robot/visuals/<link>_<k>``.
+ROBOT_NODE = "robot"
+#: Meshcat node of the force arrows: ``forces/<actual|theory>/slider_<i>``.
+FORCES_NODE = "forces"
+#: Meshcat node of the platform-centre path.
+TRACE_NODE = "trace/platform"
+#: Server-side node that holds the ``set_animation`` command (see :class:`LastSetAnimation`).
+ANIMATION_NODE = "/pusupu_animation"
+#: Joint whose frame is the platform frame.
+PLATFORM_JOINT = "m_u5"
+
+ARROW_MAX_LENGTH = 0.20  # [m] arrow of the largest force magnitude in the data
+ARROW_RADIAL_OFFSET = 0.07  # [m] arrows stand this far outside the rail, clear of the slider
+ARROW_SIDE_OFFSET = 0.022  # [m] half gap between the actual and the theoretical arrow
+ARROW_MIN_SCALE = 1e-4  # [-] a zero force keeps a non-singular (invisible) arrow
+MAX_FRAMES = 100_000  # [-] guard against an fps/time-scale typo that would fill the memory
+
+#: Magnitude colour map stops (fraction of the largest force -> RGB): green, yellow, red
+#: (no blue: it would vanish into meshcat's blue background).
+COLOR_STOPS = ((0.0, (0.1, 0.8, 0.3)), (0.5, (1.0, 0.85, 0.1)), (1.0, (0.9, 0.1, 0.1)))
+#: Style of each force kind: (side offset sign, opacity, shaft radius [m], head radius [m]).
+FORCE_STYLE = {"actual": (-1.0, 1.0, 0.008, 0.02), "theory": (1.0, 0.45, 0.006, 0.016)}
+TRACE_COLOR = 0xD62FD6
+#: Camera: orbit centre (world, [m]) and camera position relative to it (world, [m]).
+CAMERA_TARGET = (0.0, 0.0, -0.32)
+CAMERA_OFFSET = (0.95, -0.80, 0.50)
+
+
+def import_meshcat() -> Any:
+    """Import meshcat, silencing the pyzmq deprecation warning its server module triggers."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated",
+                                DeprecationWarning)
+        import meshcat
+        import meshcat.animation
+        import meshcat.commands
+        import meshcat.geometry
+    return meshcat
+
+
+def magnitude_colors(fraction: np.ndarray) -> np.ndarray:
+    """RGB colours of shape (..., 3) for force fractions of the largest magnitude in [0, 1]."""
+    f = np.clip(np.asarray(fraction, dtype=float), 0.0, 1.0)
+    xs = [s[0] for s in COLOR_STOPS]
+    return np.stack([np.interp(f, xs, [s[1][c] for s in COLOR_STOPS]) for c in range(3)],
+                    axis=-1)
+
+
+def frame_times(t_start: float, t_end: float, fps: float, time_scale: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Playback and simulated time of each animation frame.
+
+    Frames are ``1/fps`` apart in playback time; playback runs ``time_scale`` times as fast as
+    the simulation (0.5 is slow motion). The last frame is clipped to the end of the data, so
+    the animation lasts exactly ``(t_end - t_start) / time_scale`` seconds.
+
+    Returns:
+        (playback [s], simulated [s]), each of shape (F,) with
+        F = ceil(duration * fps) + 1.
+    """
+    if not (math.isfinite(fps) and fps > 0):
+        raise InputError(f"fps must be a positive number of frames per second, got {fps}")
+    if not (math.isfinite(time_scale) and time_scale > 0):
+        raise InputError(f"time_scale must be > 0 (1 = real time, 0.5 = half speed), got "
+                         f"{time_scale}")
+    duration = (t_end - t_start) / time_scale
+    n = int(math.ceil(duration * fps - 1e-9)) + 1
+    if n > MAX_FRAMES:
+        raise InputError(f"{n} frames ({duration:.3g} s at {fps} fps) exceed {MAX_FRAMES}; lower "
+                         "fps or raise time_scale")
+    play = np.minimum(np.arange(n) / fps, duration)
+    return play, t_start + play * time_scale
+
+
+def arrow_mesh(shaft_radius: float, head_radius: float, head_length: float = 0.3,
+               segments: int = 16) -> tuple[np.ndarray, np.ndarray]:
+    """A unit arrow from z = 0 to z = 1: (vertices (V, 3), triangle faces (F, 3)).
+
+    Args:
+        shaft_radius: Shaft radius [m] (the arrow is scaled along z only).
+        head_radius: Radius of the cone's base [m].
+        head_length: Fraction of the unit length taken by the cone.
+        segments: Facets around the axis.
+    """
+    a = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
+    ring = np.stack([np.cos(a), np.sin(a), np.zeros(segments)], axis=1)
+    z0, z1 = np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0 - head_length])
+    parts = [shaft_radius * ring + z0, shaft_radius * ring + z1,  # shaft side
+             shaft_radius * ring + z0, z0[None],  # bottom cap: ring, centre
+             head_radius * ring + z1, np.array([[0.0, 0.0, 1.0]]),  # cone: ring, tip
+             head_radius * ring + z1, z1[None]]  # cone base cap: ring, centre
+    offs = np.cumsum([0] + [len(p) for p in parts])
+    j = np.arange(segments)
+    jn = (j + 1) % segments
+    o = offs
+    faces = np.concatenate([
+        np.stack([o[0] + j, o[0] + jn, o[1] + jn], axis=1),
+        np.stack([o[0] + j, o[1] + jn, o[1] + j], axis=1),
+        np.stack([o[2] + jn, o[2] + j, np.full(segments, o[3])], axis=1),
+        np.stack([o[4] + j, o[4] + jn, np.full(segments, o[5])], axis=1),
+        np.stack([o[6] + jn, o[6] + j, np.full(segments, o[7])], axis=1),
+    ])
+    return np.concatenate(parts), faces
+
+
+class CommandRecorder:
+    """A stand-in for meshcat's ``ViewerWindow`` that keeps the commands instead of sending them.
+
+    ``meshcat.Visualizer(window=CommandRecorder())`` draws into it without starting meshcat's
+    ZeroMQ server process.
+    """
+
+    def __init__(self) -> None:
+        self.commands: list[Any] = []
+
+    def send(self, command: Any) -> None:
+        """Record one meshcat command (``SetObject``, ``SetTransform``, ...)."""
+        self.commands.append(command)
+
+
+class LastSetAnimation:
+    """meshcat's ``SetAnimation`` command, filed under its own top-level node.
+
+    meshcat's server files ``set_animation`` at the scene root, and replays its scene tree to a
+    browser that connects later (and writes ``static_html()``) root first, so the animation
+    arrives before the bodies. Clips on a ``<object>`` node (the arrows' scale and colour) then
+    bind to a placeholder that ``set_object`` replaces, and stay still. Under a node of its own,
+    created last, the command is replayed last. The viewer ignores a ``set_animation``'s path.
+    """
+
+    def __init__(self, command: Any):
+        self.command = command
+
+    def lower(self) -> dict[str, Any]:
+        """The wrapped command's message, with its path moved to :data:`ANIMATION_NODE`."""
+        data = self.command.lower()
+        data["path"] = ANIMATION_NODE
+        return data
+
+
+@dataclass(frozen=True)
+class RobotAnimation:
+    """A robot motion as Meshcat commands: the scene, then one ``set_animation``.
+
+    Attributes:
+        commands: Meshcat command objects in the order to send them.
+        animation: The ``meshcat.animation.Animation`` (also the last command's payload).
+        frames: Number of animation frames.
+        duration: Playback duration [s].
+        fps: Frames per second of playback time.
+        time_scale: Playback speed relative to the simulation (1 = real time).
+        sim_time: Simulated time of each frame, shape (frames,) [s].
+        body_nodes: Meshcat paths of the robot's visuals, one per URDF visual.
+        force_max: Largest force magnitude drawn [N] (``None`` without forces).
+        force_scale: Arrow length per force [m/N] (``None`` without forces).
+        force_kinds: The force series drawn (``"actual"``, ``"theory"``).
+    """
+
+    commands: tuple[Any, ...] = field(repr=False)
+    animation: Any = field(repr=False)
+    frames: int
+    duration: float
+    fps: float
+    time_scale: float
+    sim_time: np.ndarray = field(repr=False)
+    body_nodes: tuple[str, ...] = field(repr=False)
+    force_max: float | None
+    force_scale: float | None
+    force_kinds: tuple[str, ...]
+
+    def send_to(self, vis: meshcat.Visualizer) -> None:
+        """Draw the scene and start the animation in a live ``meshcat.Visualizer``."""
+        for cmd in self.commands:
+            vis.window.send(cmd)
+
+    def static_html(self, title: str = "pusupu: 6PUS-UPU") -> str:
+        """The standalone page (see :func:`pusupu.visualization.static_html.scene_html`)."""
+        from .static_html import scene_html
+
+        return scene_html(self, title)
+
+
+def _models(robot: Robot) -> tuple[Any, Any]:
+    import pinocchio as pin
+
+    from ..urdf import urdf_text
+
+    xml = urdf_text(robot)
+    model = pin.buildModelFromXML(xml)
+    visual = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+    return model, visual
+
+
+def _interp(sim: np.ndarray, t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(sim, t, y[:, j]) for j in range(y.shape[1])], axis=1)
+
+
+def animate(robot: Robot, t: np.ndarray, pose: np.ndarray,
+            forces_actual: np.ndarray | None = None, forces_theory: np.ndarray | None = None,
+            fps: float = 30.0, time_scale: float = 1.0) -> RobotAnimation:
+    """Record the Meshcat scene and animation of a motion of ``robot``.
+
+    Poses and forces are linearly interpolated at the frame times (see :func:`frame_times`);
+    each frame's tree configuration comes from :meth:`~pusupu.robot.Robot.tree_state`.
+
+    Args:
+        robot: The robot to draw.
+        t: Sample times of shape (N,) [s], strictly increasing.
+        pose: Platform poses of shape (N, 5) (x, y, z [m], alpha, beta [rad]).
+        forces_actual: Optional actual slider driving forces of shape (N, 6) [N].
+        forces_theory: Optional theoretical slider driving forces of shape (N, 6) [N].
+        fps: Animation frames per second of playback time.
+        time_scale: Playback speed relative to the simulation (0.5 = half speed).
+
+    Returns:
+        The recorded scene; send it to a viewer or write it as a page.
+
+    Raises:
+        InputError: Bad shapes, non-finite values, a pose no tree configuration reaches, or a
+            bad ``fps``/``time_scale``.
+    """
+    meshcat = import_meshcat()
+    import pinocchio as pin
+    from pinocchio.visualize import MeshcatVisualizer
+
+    mg = meshcat.geometry
+
+    t, pose, fa, ft = check_series(t, pose, forces_actual, forces_theory)
+    play, sim = frame_times(float(t[0]), float(t[-1]), float(fps), float(time_scale))
+    n = play.shape[0]
+    q = robot.tree_state(_interp(sim, t, pose), check=False)[0]
+    bad = ~np.isfinite(q).all(axis=1)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(f"the pose at t = {sim[k]:.4f} s has no tree configuration (a leg "
+                         "cannot reach its hinge); check the pose units [m, rad]")
+    forces = {kind: _interp(sim, t, f) for kind, f in (("actual", fa), ("theory", ft))
+              if f is not None}
+
+    model, visual_model = _models(robot)
+    rec = CommandRecorder()
+    vis = meshcat.Visualizer(window=rec)
+    viz = MeshcatVisualizer(model, None, visual_model)
+    viz.initViewer(viewer=vis)
+    viz.loadViewerModel(rootNodeName=ROBOT_NODE)
+    viz.display(q[0])
+    vis_type = pin.GeometryType.VISUAL
+    body_nodes = tuple(viz.getViewerNodeName(g, vis_type) for g in visual_model.geometryObjects)
+    # Bodies on the fixed base never move: they get no animation track.
+    moving = [(gid, body_nodes[gid]) for gid, g in enumerate(visual_model.geometryObjects)
+              if g.parentJoint != 0]
+
+    anim = meshcat.animation.Animation(default_framerate=fps)
+    data, gdata = viz.data, viz.visual_data
+    platform = model.getJointId(PLATFORM_JOINT)
+    sliders = [model.getJointId(name) for name in SLIDER_JOINTS]
+    centre = np.empty((n, 3))
+    slider_pos = np.empty((n, 6, 3))
+    for k in range(n):
+        pin.forwardKinematics(model, data, q[k])
+        pin.updateGeometryPlacements(model, data, visual_model, gdata)
+        frame = anim.at_frame(vis, float(play[k] * fps))
+        for gid, node in moving:
+            frame[node].set_transform(gdata.oMg[gid].homogeneous)
+        centre[k] = data.oMi[platform].translation
+        for i, jid in enumerate(sliders):
+            slider_pos[k, i] = data.oMi[jid].translation
+
+    force_max = force_scale = None
+    if forces:
+        force_max = float(max(np.abs(f).max() for f in forces.values()))
+        force_scale = ARROW_MAX_LENGTH / force_max if force_max > 0 else 0.0
+        _draw_forces(vis, anim, robot, forces, slider_pos, play * fps, force_max, force_scale,
+                     mg)
+
+    vis[TRACE_NODE].set_object(mg.Line(mg.PointsGeometry(centre.T.astype(np.float32)),
+                                       mg.LineBasicMaterial(color=TRACE_COLOR, transparent=True,
+                                                             depthTest=False)))
+    target = np.eye(4)
+    target[:3, 3] = CAMERA_TARGET
+    vis["/Cameras/default"].set_transform(target)
+    x, y, z = CAMERA_OFFSET  # the camera node is y-up: (x, z, -y)
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [x, z, -y])
+    vis["/Grid"].set_property("visible", False)  # a floor far below the rails adds no cue
+    rec.send(LastSetAnimation(meshcat.commands.SetAnimation(anim, play=True, repetitions=1)))
+    return RobotAnimation(commands=tuple(rec.commands), animation=anim, frames=n,
+                          duration=float(play[-1]), fps=float(fps),
+                          time_scale=float(time_scale), sim_time=sim, body_nodes=body_nodes,
+                          force_max=force_max, force_scale=force_scale,
+                          force_kinds=tuple(forces))
+
+
+def _draw_forces(vis: Any, anim: Any, robot: Robot, forces: dict[str, np.ndarray],
+                 slider_pos: np.ndarray, keys: np.ndarray, force_max: float,
+                 force_scale: float, mg: Any) -> None:
+    """Arrows along the rails: base at the slider's height, +z for a positive force."""
+    g = robot.params.geometry
+    radial = robot.rail_xy / np.linalg.norm(robot.rail_xy, axis=1, keepdims=True)
+    radial = np.concatenate([radial, np.zeros((6, 1))], axis=1)
+    tangent = np.stack([-radial[:, 1], radial[:, 0], np.zeros(6)], axis=1)
+    outward = g.frame_radius - g.rail_radius + ARROW_RADIAL_OFFSET
+    for kind, f in forces.items():
+        side, opacity, r_shaft, r_head = FORCE_STYLE[kind]
+        verts, faces = arrow_mesh(r_shaft, r_head)
+        colors = magnitude_colors(np.abs(f) / force_max if force_max > 0 else np.zeros_like(f))
+        length = f * force_scale
+        length = np.where(np.abs(length) < ARROW_MIN_SCALE,
+                          np.where(length < 0, -ARROW_MIN_SCALE, ARROW_MIN_SCALE), length)
+        for i in range(6):
+            node = f"{FORCES_NODE}/{kind}/slider_{i + 1}"
+            vis[node].set_object(mg.TriangularMeshGeometry(verts, faces),
+                                 mg.MeshLambertMaterial(color=0xFFFFFF, opacity=opacity))
+            base = slider_pos[:, i] + outward * radial[i] + side * ARROW_SIDE_OFFSET * tangent[i]
+            mesh = vis[node + "/<object>"]
+            for k in range(keys.shape[0]):
+                frame = anim.at_frame(mesh, float(keys[k]))
+                frame.set_property("position", "vector3", base[k].tolist())
+                frame.set_property("scale", "vector3", [1.0, 1.0, float(length[k, i])])
+                frame.set_property("material.color", "color", colors[k, i].tolist())
