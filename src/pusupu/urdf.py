@@ -9,6 +9,7 @@ each closure pins the link tip (``joint1`` frame + ``placement1``) to the platfo
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 from pathlib import Path
@@ -185,6 +186,18 @@ def closures(robot: Robot) -> dict:
 def closures_text(robot: Robot) -> str:
     """The closure file's JSON text (stable formatting)."""
     return json.dumps(closures(robot), indent=2) + "\n"
+
+
+def robot_fingerprint(robot: Robot) -> str:
+    """The robot's identity: the first 16 hex digits of SHA-256(URDF text + closure-file text).
+
+    It covers geometry, joint layout, inertias and the loop closures, not motor or controller
+    parameters (those do not change the mechanism). Result files store it so that a result is
+    never shown or compared against another robot.
+    """
+    h = hashlib.sha256(urdf_text(robot).encode("utf-8"))
+    h.update(closures_text(robot).encode("utf-8"))
+    return h.hexdigest()[:16]
 
 
 def write_description(robot: Robot, directory: str | Path) -> tuple[Path, Path]:

@@ -2,9 +2,11 @@
 
 from .base import Controller
 from .delay import DelayLine
+from .force import ForceController, ForceGains, OffsetController
 from .lti import DiscreteStateSpace
 from .pid import PIController, PIGains, PISettings
 from .servo import ImplicitCurrent, PositionServo, ServoBank
+from .smith_model import branch6_linear_model
 from .smith_predictor import (
     LoopResponse,
     RobustnessRow,
@@ -17,8 +19,11 @@ __all__ = [
     "Controller",
     "DelayLine",
     "DiscreteStateSpace",
+    "ForceController",
+    "ForceGains",
     "ImplicitCurrent",
     "LoopResponse",
+    "OffsetController",
     "PIController",
     "PIGains",
     "PISettings",
@@ -27,5 +32,6 @@ __all__ = [
     "ServoBank",
     "SmithPredictor",
     "StepMetrics",
+    "branch6_linear_model",
     "smith_robustness",
 ]

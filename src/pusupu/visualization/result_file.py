@@ -20,7 +20,6 @@ never drawn on a robot it was not simulated with.
 
 from __future__ import annotations
 
-import hashlib
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..robot import Robot
+from ..urdf import robot_fingerprint
 
 #: Keys tried, in order, for the drawn poses.
 POSE_KEYS = ("pose_actual", "pose")
@@ -65,20 +65,6 @@ class RobotMismatchError(ResultFileError):
         super().__init__(message, path, key)
         self.expected = expected
         self.found = found
-
-
-def robot_fingerprint(robot: Robot) -> str:
-    """The robot's identity: the first 16 hex digits of SHA-256(URDF text + closure-file text).
-
-    It covers geometry, joint layout, inertias and the loop closures, not motor or controller
-    parameters (they do not change what is drawn). It is the same value as the
-    ``robot_fingerprint`` the simulation layer stores in its result files.
-    """
-    from ..urdf import closures_text, urdf_text
-
-    h = hashlib.sha256(urdf_text(robot).encode("utf-8"))
-    h.update(closures_text(robot).encode("utf-8"))
-    return h.hexdigest()[:16]
 
 
 def check_series(t: np.ndarray, pose: np.ndarray, forces_actual: np.ndarray | None = None,

@@ -1,0 +1,150 @@
+r"""Metrics of a closed-loop run (paper Eq. (48), Table 1, Figs. 11-14).
+
+* Force error per branch, E_i: the mean over the recorded samples of
+  :math:`|F_{actual,i}(t_k) - F_{theory,i}(t_k)|` [N]. The paper calls it "the average value of
+  the 1-norm of the force error"; the 1-norm of the error signal divided by its number of
+  samples is exactly this mean absolute error (samples every 5 ms over 7 s, as the paper's
+  1400-sample data).
+* Improvement, Eq. (48): :math:`Q_P = |E_T - E_P| / |E_P|`, E_T for the fuzzy-PI controller and
+  E_P for the traditional force-feedback PI. Q_P is unsigned in the paper; we also report the
+  signed ratio :math:`(E_P - E_T)/E_P` (positive when fuzzy-PI is better), since an unsigned
+  "improvement" cannot say which controller won.
+* Internal force: the component of the actual forces along the unit internal-force direction n
+  of the desired path, :math:`n^T F_{actual}` [N] (zero for the theoretical min-norm forces).
+* Position error: slider position minus its inverse-kinematics reference, branches 1-5 [m].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .simulation import SimulationResult
+
+#: Paper Table 1 (N and %).
+PAPER_TABLE1 = {
+    "E_T": (24.70, 13.21, 24.62, 13.64, 24.83, 12.68),
+    "E_P": (45.60, 46.54, 43.97, 46.49, 41.75, 43.41),
+    "Q_P": (45.83, 71.62, 44.01, 70.66, 40.53, 70.79),
+}
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Scalar summary of one run.
+
+    Attributes:
+        E: Mean absolute force error per branch (6,) [N].
+        max_force_error: Largest |F_actual - F_theory| per branch (6,) [N].
+        peak_internal_force: Largest |n^T F_actual| [N].
+        peak_force: Largest |F_actual| over all branches [N].
+        max_position_error: Largest slider position error of branches 1-5 [m].
+        rms_position_error: RMS slider position error of branches 1-5 [m].
+        max_pose_error: Largest platform pose error (|dx|, |dy|, |dz| [m], |dalpha|,
+            |dbeta| [rad]) (5,).
+        max_closure_residual: Largest loop-closure gap [m].
+        wall_s: Wall time [s].
+        realtime_factor: Simulated over wall time [-].
+        completed: Whether the run reached its end.
+    """
+
+    E: np.ndarray
+    max_force_error: np.ndarray
+    peak_internal_force: float
+    peak_force: float
+    max_position_error: float
+    rms_position_error: float
+    max_pose_error: np.ndarray
+    max_closure_residual: float
+    wall_s: float
+    realtime_factor: float
+    completed: bool
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict with the keys the CLI prints."""
+        return {
+            "E": self.E.tolist(),
+            "max_force_error_N": self.max_force_error.tolist(),
+            "peak_internal_force_N": self.peak_internal_force,
+            "peak_force_N": self.peak_force,
+            "max_position_error_m": self.max_position_error,
+            "rms_position_error_m": self.rms_position_error,
+            "max_pose_error": self.max_pose_error.tolist(),
+            "max_closure_residual_m": self.max_closure_residual,
+            "wall_s": self.wall_s,
+            "realtime_factor": self.realtime_factor,
+            "completed": self.completed,
+        }
+
+
+def force_error(result: SimulationResult) -> np.ndarray:
+    """E per branch, shape (6,) [N]: mean over samples of |F_actual - F_theory|."""
+    return np.mean(np.abs(result.forces_actual - result.forces_theory), axis=0)
+
+
+def internal_force(result: SimulationResult) -> np.ndarray:
+    """Internal-force component n^T F_actual at each sample, shape (M,) [N]."""
+    return np.einsum("mk,mk->m", result.forces_actual, result.internal_direction)
+
+
+def run_metrics(result: SimulationResult) -> RunMetrics:
+    """All scalar metrics of a run."""
+    err = np.abs(result.forces_actual - result.forces_theory)
+    pos = result.sliders[:, :5] - result.slider_ref[:, :5]
+    return RunMetrics(
+        E=err.mean(axis=0),
+        max_force_error=err.max(axis=0),
+        peak_internal_force=float(np.abs(internal_force(result)).max()),
+        peak_force=float(np.abs(result.forces_actual).max()),
+        max_position_error=float(np.abs(pos).max()),
+        rms_position_error=float(np.sqrt(np.mean(pos * pos))),
+        max_pose_error=np.abs(result.pose_actual - result.pose_desired).max(axis=0),
+        max_closure_residual=float(result.closure_residual.max()),
+        wall_s=result.wall_s,
+        realtime_factor=result.realtime_factor,
+        completed=result.completed,
+    )
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Our Table 1: fuzzy-PI (E_T) against force-feedback PI (E_P).
+
+    Attributes:
+        E_T: Force error of the fuzzy-PI run per branch (6,) [N].
+        E_P: Force error of the force-PI run per branch (6,) [N].
+        Q_P: Paper Eq. (48), |E_T - E_P| / |E_P| per branch (6,) [-].
+        signed_improvement: (E_P - E_T) / E_P per branch (6,) [-]; > 0 when fuzzy-PI is better.
+    """
+
+    E_T: np.ndarray
+    E_P: np.ndarray
+    Q_P: np.ndarray
+    signed_improvement: np.ndarray
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict."""
+        return {"E_T": self.E_T.tolist(), "E_P": self.E_P.tolist(), "Q_P": self.Q_P.tolist(),
+                "signed_improvement": self.signed_improvement.tolist(),
+                "paper": {k: list(v) for k, v in PAPER_TABLE1.items()}}
+
+    def table(self) -> str:
+        """Markdown table of ours beside the paper's Table 1."""
+        lines = ["| branch | E_T ours [N] | E_P ours [N] | Q_P ours [%] | fuzzy better? | "
+                 "E_T paper [N] | E_P paper [N] | Q_P paper [%] |",
+                 "|---|---|---|---|---|---|---|---|"]
+        for i in range(6):
+            better = "yes" if self.signed_improvement[i] > 0 else "no"
+            lines.append(
+                f"| {i + 1} | {self.E_T[i]:.3f} | {self.E_P[i]:.3f} | {100 * self.Q_P[i]:.1f} | "
+                f"{better} | {PAPER_TABLE1['E_T'][i]:.2f} | {PAPER_TABLE1['E_P'][i]:.2f} | "
+                f"{PAPER_TABLE1['Q_P'][i]:.2f} |")
+        return "\n".join(lines)
+
+
+def compare(fuzzy: SimulationResult, force: SimulationResult) -> Comparison:
+    """Table 1 from a fuzzy-PI run and a force-PI run of the same scenario."""
+    et, ep = force_error(fuzzy), force_error(force)
+    return Comparison(E_T=et, E_P=ep, Q_P=np.abs(et - ep) / np.abs(ep),
+                      signed_improvement=(ep - et) / ep)
