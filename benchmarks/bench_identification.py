@@ -104,10 +104,39 @@ def _best_of(fn, repeats: int) -> tuple[float, object]:
     return best, out
 
 
-def _held_out_rmse(predict, poses: np.ndarray, forces: np.ndarray) -> float:
+def worst_rmse(models: BranchForceModels, poses: np.ndarray, forces: np.ndarray) -> float:
+    """RMSE of the worst branch on a data set.
+
+    Args:
+        models: Fitted models.
+        poses: Poses of shape (N, 5).
+        forces: Forces of shape (N, 6) in [N].
+
+    Returns:
+        The largest per-branch RMSE in [N].
+    """
     with warnings.catch_warnings():  # held-out poses may leave the range or trained cells
         warnings.simplefilter("ignore", IdentificationWarning)
-        return float(np.sqrt(np.mean((predict(poses) - forces) ** 2)))
+        return float(np.sqrt(np.mean((models.predict(poses) - forces) ** 2, axis=0)).max())
+
+
+def prior_comparison() -> dict[str, float]:
+    """Train / held-out near / far worst-branch RMSE with the paper's P0 = 0 prior.
+
+    Returns:
+        Keys ``*_zero_prior_N`` for the default and the paper partitions, in [N].
+    """
+    p_train, f_train, p_near, f_near = synthetic_problem()
+    _, _, p_far, f_far = synthetic_problem(far=True)
+    out = {}
+    for tag, parts in (("", DEFAULT_PARTITIONS), ("_paper", PAPER_PARTITIONS)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UnderdeterminedWarning)
+            models = BranchForceModels.fit(p_train, f_train, parts, prior="zero")
+        out[f"train_rmse{tag}_zero_prior_N"] = worst_rmse(models, p_train, f_train)
+        out[f"heldout_rmse{tag}_zero_prior_N"] = worst_rmse(models, p_near, f_near)
+        out[f"heldout_far_rmse{tag}_zero_prior_N"] = worst_rmse(models, p_far, f_far)
+    return out
 
 
 def _coverage(models: BranchForceModels, poses: np.ndarray) -> np.ndarray:
@@ -267,10 +296,11 @@ def run(quick: bool = False) -> dict[str, float]:
     Returns:
         Numbers with stable keys: ``identify_fit_s`` and ``predict_us`` (default partition),
         ``identify_fit_paper_s`` and ``predict_paper_us`` (paper preset, K = 5), train and
-        held-out RMSE [N] (worst branch), the numpy floor and ratios to it, and the pyFUME
-        peer numbers (NaN when pyFUME is not installed).
+        held-out RMSE [N] (worst branch), the same with the paper's P0 = 0 prior, the numpy
+        floor and the ratio to it, and the pyFUME peer numbers (NaN when pyFUME is not
+        installed).
     """
-    _, _, p_held, f_held = synthetic_problem()
+    p_train, f_train, p_held, f_held = synthetic_problem()
     _, _, p_far, f_far = synthetic_problem(far=True)
     floor_us = floor_numpy_call_us()
     fit_s, models = bench_fit(DEFAULT_PARTITIONS, quick)
@@ -286,16 +316,17 @@ def run(quick: bool = False) -> dict[str, float]:
         "predict_over_floor": predict_us / floor_us,
         "train_rmse_N": max(m.rmse for m in models.train_metrics),
         "train_rmse_paper_N": max(m.rmse for m in paper.train_metrics),
-        "heldout_rmse_N": _held_out_rmse(models.predict, p_held, f_held),
-        "heldout_rmse_paper_N": _held_out_rmse(paper.predict, p_held, f_held),
-        "heldout_far_rmse_N": _held_out_rmse(models.predict, p_far, f_far),
-        "heldout_far_rmse_paper_N": _held_out_rmse(paper.predict, p_far, f_far),
+        "heldout_rmse_N": worst_rmse(models, p_held, f_held),
+        "heldout_rmse_paper_N": worst_rmse(paper, p_held, f_held),
+        "heldout_far_rmse_N": worst_rmse(models, p_far, f_far),
+        "heldout_far_rmse_paper_N": worst_rmse(paper, p_far, f_far),
         "far_coverage": float(_coverage(models, p_far).mean()),
         "far_coverage_paper": float(_coverage(paper, p_far).mean()),
-        "force_std_N": float(f_held.std(axis=0).min()),
+        "force_std_N": float(f_train.std(axis=0).max()),
         "n_rules": float(models.rule_base.n_rules),
         "n_rules_paper": float(paper.rule_base.n_rules),
     }
+    result.update(prior_comparison())
     result.update(bench_pyfume(quick))
     return result
 

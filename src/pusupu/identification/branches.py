@@ -134,7 +134,13 @@ class BranchForceModels:
 
     def __getitem__(self, key: int | str) -> TSFuzzyModel:
         """One branch as a single-output model, by index or by output name."""
-        i = self.output_names.index(key) if isinstance(key, str) else int(key)
+        if isinstance(key, str):
+            if key not in self.output_names:
+                raise KeyError(f"no branch named {key!r}; the branches are "
+                               f"{', '.join(self.output_names)}")
+            i = self.output_names.index(key)
+        else:
+            i = range(len(self))[key]  # IndexError with the usual message when out of range
         metrics = self.train_metrics[i] if self.train_metrics else None
         return TSFuzzyModel(self.rule_base, self.consequents[:, :, i], self.output_names[i],
                             self.output_units[i], metrics)

@@ -38,7 +38,7 @@ DENSE_GRAM_MAX = 6000
 DENSE_LSTSQ_MAX = 30_000_000
 
 #: Memory cap of the covariance Q of the recursive form, in [bytes].
-RECURSIVE_MAX_BYTES = 512 * 2**20
+RECURSIVE_MAX_BYTES = 256 * 2**20
 
 
 def _as_2d(y: np.ndarray) -> np.ndarray:

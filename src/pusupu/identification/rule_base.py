@@ -56,7 +56,7 @@ CONSTANT_INPUT_RTOL = 1e-12
 DENSE_LOOKUP_MAX = 1 << 20
 
 #: Samples evaluated at once by the batch paths (bounds temporary memory).
-CHUNK = 4096
+CHUNK = 1024
 
 
 def default_input_names(n: int) -> tuple[str, ...]:
@@ -147,7 +147,8 @@ class RuleBase:
             strides[i] = strides[i + 1] * sizes[i + 1]
         c: dict = {
             "act": act, "all_active": act.size == n, "sizes": sizes, "n_grid": n_grid,
-            "lo": self.lower[act].copy(), "inv": 1.0 / span, "km1": (sizes - 1).astype(float),
+            "lo": self.lower[act].copy(), "hi": self.upper[act].copy(), "inv": 1.0 / span,
+            "km1": (sizes - 1).astype(float),
             "km2": sizes - 2, "strides": strides, "bits": bits, "bits_b": bits.astype(bool),
             "bits_f": bits.astype(float), "corner_off": bits @ strides,
             "product": self.tnorm == "product", "one": np.ones(1),
@@ -304,9 +305,10 @@ class RuleBase:
         c = self._c
         xa = x if c["all_active"] else x[:, c["act"]]
         u = (xa - c["lo"]) * c["inv"]
-        out = (u < 0.0) | (u > 1.0)
-        if out.any():
-            if warn:
+        if ((u < 0.0) | (u > 1.0)).any():
+            # Compare raw values: the training maximum itself may map to 1 + eps.
+            out = (xa < c["lo"]) | (xa > c["hi"])
+            if warn and out.any():
                 self._warn_extrapolation(xa, out, stacklevel + 1)
             u = np.clip(u, 0.0, 1.0)
         return u
@@ -485,7 +487,9 @@ class RuleBase:
         xa = x if c["all_active"] else x[c["act"]]
         u = (xa - c["lo"]) * c["inv"]
         if u.min() < 0.0 or u.max() > 1.0:
-            self._warn_extrapolation(xa[None], ((u < 0.0) | (u > 1.0))[None], 4)
+            out = (xa < c["lo"]) | (xa > c["hi"])  # the training max may map to 1 + eps
+            if out.any():
+                self._warn_extrapolation(xa[None], out[None], 4)
             u = np.clip(u, 0.0, 1.0)
         s = u * c["km1"]
         j0 = np.minimum(s.astype(np.int64), c["km2"])
