@@ -189,6 +189,300 @@ def _check_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
 
 
+# --------------------------------------------------------------------------- simulate
+def _add_sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
+    p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
+    if controller:
+        p.add_argument("--controller", default="fuzzy-pi",
+                       choices=["fuzzy-pi", "force-pi", "feedforward"])
+    p.add_argument("--dt", type=float, default=1e-3, help="control period and step [s]")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    p.add_argument("--trajectory", default="reference", choices=["reference", "validation"])
+    p.add_argument("--force-entry", default="feedforward", choices=["feedforward", "current"],
+                   help="where the branch-6 PI enters (default: corrects F6* feed-forward)")
+    p.add_argument("--speed-ff", action="store_true", help="speed feed-forward, branches 1-5")
+    p.add_argument("--inertia-ff", action="store_true",
+                   help="add branch 6's rotor inertia x reference acceleration to its command")
+    p.add_argument("--out", default=None, help="directory for the result .npz and figures")
+    p.add_argument("--json", action="store_true", help="print JSON metrics")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _settings(args: argparse.Namespace, **over):
+    from .simulation import SimulationSettings
+
+    kw = {"controller": getattr(args, "controller", "fuzzy-pi"), "dt": args.dt,
+          "duration": args.duration, "trajectory": args.trajectory,
+          "force_entry": args.force_entry, "speed_feedforward": args.speed_ff,
+          "inertia_feedforward": args.inertia_ff}
+    for k in ("delay", "smith", "delay_initial", "delay_preview"):
+        if hasattr(args, k.replace("-", "_")):
+            kw[k] = getattr(args, k)
+    kw.update(over)
+    return SimulationSettings(**kw)
+
+
+@command("simulate", "one closed-loop run (hybrid force/position control, Pinocchio plant)")
+def _simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import DivergenceError
+    from .metrics import run_metrics
+    from .robot import load_robot
+    from .simulation import simulate
+
+    robot = load_robot(args.params)
+    settings = _settings(args)
+    out = Path(args.out) if args.out else None
+    try:
+        res = simulate(robot, settings, progress=not args.no_progress)
+    except DivergenceError as exc:
+        if out is not None and exc.partial is not None:
+            path = exc.partial.save(out / f"{settings.controller}_partial.npz")
+            print(f"partial result saved to {path}", file=sys.stderr)
+        raise
+    m = run_metrics(res)
+    data = m.to_dict()
+    data["settings"] = settings.to_dict()
+    if out is not None:
+        from . import plots
+
+        data["result_file"] = str(res.save(out / f"{settings.controller}.npz"))
+        data["figures"] = [str(plots.forces_figure([res], out / "forces.png")),
+                           str(plots.force_error_figure([res], out / "force_error.png")),
+                           str(plots.slider_figure(res, out / "sliders.png"))]
+    if args.json:
+        _print_json(data)
+        return 0
+    print(f"{settings.controller}: {res.t[-1]:.2f} s simulated in {res.wall_s:.2f} s "
+          f"(real-time factor {res.realtime_factor:.1f})")
+    print("  E per branch [N]: " + ", ".join(f"{e:.3f}" for e in m.E))
+    print(f"  peak internal force {m.peak_internal_force:.2f} N, peak |F| {m.peak_force:.1f} N")
+    print(f"  max slider error (branches 1-5) {1e3 * m.max_position_error:.3f} mm, max closure "
+          f"residual {m.max_closure_residual:.2e} m")
+    for f in data.get("figures", []):
+        print(f"  figure {f}")
+    if "result_file" in data:
+        print(f"  result {data['result_file']}")
+    return 0
+
+
+@arguments("simulate")
+def _simulate_args(p: argparse.ArgumentParser) -> None:
+    _add_sim_options(p)
+    p.add_argument("--delay", type=float, default=0.0, help="branch-6 transport delay [s]")
+    p.add_argument("--smith", action="store_true", help="Smith predictor (needs --delay)")
+    p.add_argument("--delay-initial", dest="delay_initial", default="hold",
+                   choices=["hold", "zero"], help="delay-line content before t = 0")
+    p.add_argument("--preview", dest="delay_preview", action="store_true",
+                   help="send the planned F6* early by the delay (beyond the paper)")
+
+
+# --------------------------------------------------------------------------- compare
+@command("compare", "fuzzy-PI vs force-feedback PI: our Table 1 beside the paper's, Figs. 10-12")
+def _compare(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .metrics import compare, run_metrics
+    from .robot import load_robot
+    from .simulation import simulate
+
+    robot = load_robot(args.params)
+    runs = {c: simulate(robot, _settings(args, controller=c), progress=not args.no_progress)
+            for c in ("fuzzy-pi", "force-pi")}
+    cmp = compare(runs["fuzzy-pi"], runs["force-pi"])
+    data = {"table1": cmp.to_dict(),
+            "runs": {c: run_metrics(r).to_dict() for c, r in runs.items()}}
+    if args.out:
+        from . import plots
+
+        out = Path(args.out)
+        labels = ["traditional PI, force feedback", "PI with T-S model feedback"]
+        order = [runs["force-pi"], runs["fuzzy-pi"]]
+        data["figures"] = [
+            str(plots.forces_figure(order, out / "fig10_forces.png", labels=labels)),
+            str(plots.force_error_figure(order, out / "fig11_force_error.png", labels=labels)),
+            str(plots.slider_figure(runs["fuzzy-pi"], out / "fig12_sliders.png"))]
+        for c, r in runs.items():
+            r.save(out / f"{c}.npz")
+    if args.json:
+        _print_json(data)
+        return 0
+    print(cmp.table())
+    for c, m in data["runs"].items():
+        print(f"{c}: max slider error {1e3 * m['max_position_error_m']:.3f} mm, peak internal "
+              f"force {m['peak_internal_force_N']:.2f} N, wall {m['wall_s']:.2f} s")
+    return 0
+
+
+@arguments("compare")
+def _compare_args(p: argparse.ArgumentParser) -> None:
+    _add_sim_options(p, controller=False)
+
+
+# --------------------------------------------------------------------------- smith
+@command("smith", "delay in branch 6 without / with the Smith predictor, and robustness table")
+def _smith(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .robot import load_robot
+    from .smith_study import check_branch6_model, delay_study, robustness, robustness_table
+
+    robot = load_robot(args.params)
+    base = _settings(args)
+    study = delay_study(robot, args.controller, args.delay, args.delay_initial, base=base)
+    rob = robustness(robot, args.controller, args.delay, base=base)
+    check = check_branch6_model(robot, dt=args.dt)
+    data = {"scenarios": study.to_dict(),
+            "robustness": [{"delay_ratio": p.delay_ratio, "gain_ratio": p.gain_ratio,
+                            "stable": p.stable, "E": p.E.tolist(),
+                            "peak_internal_force_N": p.peak_internal_force, "error": p.error}
+                           for p in rob],
+            "branch6_model_check": {"rms_error": check.rms_error, "max_error": check.max_error,
+                                    "final_ratio": check.final_ratio}}
+    if args.out:
+        from . import plots
+
+        out = Path(args.out)
+        r = study.results
+        data["figures"] = [
+            str(plots.forces_figure([r[1]], out / "fig13_delay.png", labels=[study.labels[1]])),
+            str(plots.forces_figure([r[2]], out / "fig14_smith.png", labels=[study.labels[2]])),
+            str(plots.internal_force_figure(list(r), out / "internal_force.png",
+                                            labels=list(study.labels)))]
+    if args.json:
+        _print_json(data)
+        return 0
+    print(study.table())
+    print()
+    print(robustness_table(rob))
+    print(f"\nbranch-6 model vs simulated step: RMS mismatch {100 * check.rms_error:.1f} % of "
+          f"the step, max {100 * check.max_error:.1f} %, final ratio {check.final_ratio:.4f}")
+    return 0
+
+
+@arguments("smith")
+def _smith_args(p: argparse.ArgumentParser) -> None:
+    _add_sim_options(p)
+    p.add_argument("--delay", type=float, default=0.2, help="branch-6 transport delay [s]")
+    p.add_argument("--delay-initial", dest="delay_initial", default="hold",
+                   choices=["hold", "zero"], help="delay-line content before t = 0")
+
+
+# --------------------------------------------------------------------------- identify
+@command("identify", "T-S fuzzy identification of the six driving forces (Sect. 3, Fig. 9)")
+def _identify(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from .identification import BranchForceModels
+    from .identification.defaults import training_data
+    from .robot import load_robot
+
+    robot = load_robot(args.params)
+    if args.search:
+        from .identification.defaults import partition_search
+
+        scores = partition_search(robot, method=args.method)
+        if args.json:
+            _print_json({"search": [s.__dict__ for s in scores]})
+            return 0
+        print("| partition | rules fired | parameters / branch | train RMSE [N] | held-out "
+              "RMSE [N] | fit time (6 branches) [s] |")
+        print("|---|---|---|---|---|---|")
+        for sc in scores:
+            print(f"| {','.join(map(str, sc.partitions))} | {sc.rules} | {sc.parameters} | "
+                  f"{sc.train_rmse:.4f} | {sc.heldout_rmse:.3f} | {sc.fit_s:.3f} |")
+        return 0
+    parts = tuple(int(x) for x in args.partitions.split(",")) if args.partitions else None
+    if parts is not None and len(parts) == 1:
+        parts = parts * 5
+    train, held = training_data(robot, "reference"), training_data(robot, "validation")
+    t0 = time.perf_counter()
+    models = BranchForceModels.fit(train.poses, train.forces, parts, method=args.method)
+    fit_s = time.perf_counter() - t0
+    rows = []
+    for name, d in (("train", train), ("held_out", held)):
+        err = models.predict(d.poses) - d.forces
+        rows.append((name, np.sqrt(np.mean(err * err, axis=0)), np.abs(err).max(axis=0)))
+    data = {"partitions": list(parts) if parts else "default", "method": args.method,
+            "fit_s": fit_s, "rules_stored": int(models.rule_base.n_rules),
+            "parameters": int(models.consequents[:, :, 0].size)}
+    for name, rmse, mx in rows:
+        data[f"{name}_rmse_N"] = rmse.tolist()
+        data[f"{name}_max_error_N"] = mx.tolist()
+    if args.out:
+        from . import plots
+        from .trajectory import reference_trajectory
+
+        out = Path(args.out)
+        data["model_file"] = str(models.save(out / "ts_models.npz"))
+        tr = reference_trajectory(robot)
+        data["figure"] = str(plots.identification_figure(
+            tr.t, train.forces, models.predict(train.poses), out / "fig9_identification.png"))
+    if args.json:
+        _print_json(data)
+        return 0
+    print(f"T-S models: partitions {data['partitions']}, {data['rules_stored']} rules stored, "
+          f"{data['parameters']} parameters per branch, method {args.method}, fit {fit_s:.3f} s")
+    print("branch   train RMSE  train max   held-out RMSE  held-out max   [N]")
+    for i in range(6):
+        print(f"  F{i + 1}   {rows[0][1][i]:10.4f} {rows[0][2][i]:10.4f} {rows[1][1][i]:14.4f} "
+              f"{rows[1][2][i]:13.4f}")
+    for k in ("model_file", "figure"):
+        if k in data:
+            print(f"{k.replace('_', ' ')}: {data[k]}")
+    return 0
+
+
+@arguments("identify")
+def _identify_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
+    p.add_argument("--partitions", default=None,
+                   help="fuzzy sets per input, e.g. 3,3,3,3,3 or 5 (default: the project's)")
+    p.add_argument("--method", default="rls", choices=["rls", "ls"])
+    p.add_argument("--search", action="store_true",
+                   help="score candidate partitions by held-out RMSE (the default's choice)")
+    p.add_argument("--out", default=None, help="directory for the models and Fig. 9 PNG")
+    p.add_argument("--json", action="store_true", help="print JSON")
+
+
+# --------------------------------------------------------------------------- view
+@command("view", "Meshcat animation of a result or a trajectory (server or standalone HTML)")
+def _view(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .trajectory import reference_trajectory, validation_trajectory
+    from .visualization import export_html, load_result, serve
+
+    robot = load_robot(args.params)
+    if args.result:
+        r = load_result(args.result, robot)
+        data = (r.t, r.pose, r.forces_actual, r.forces_theory)
+    else:
+        tr = {"reference": reference_trajectory,
+              "validation": validation_trajectory}[args.trajectory or "reference"](robot)
+        data = (tr.t, tr.pose, None, None)
+    if args.html:
+        info = export_html(robot, *data, fps=args.fps, time_scale=args.time_scale,
+                           path=args.html)
+        print(f"{info.path}: {info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
+              f"{info.duration_s:.2f} s")
+        return 0
+    serve(robot, *data, fps=args.fps, time_scale=args.time_scale)
+    return 0
+
+
+@arguments("view")
+def _view_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("result", nargs="?", default=None, help="simulation result .npz")
+    p.add_argument("--trajectory", choices=["reference", "validation"], default=None,
+                   help="animate a reference trajectory instead of a result")
+    p.add_argument("--html", default=None, help="write a standalone HTML file instead")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second")
+    p.add_argument("--time-scale", type=float, default=1.0, help="playback speed factor")
+    p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
+
+
 # --------------------------------------------------------------------------- bench
 def _import_benchmarks():
     from pathlib import Path

@@ -40,6 +40,7 @@ from .robot import Robot
 from .urdf import robot_fingerprint
 
 CONTROLLERS = ("fuzzy-pi", "force-pi", "feedforward")
+TRAJECTORIES = ("reference", "validation", "hold")
 DELAY_INITIAL = ("hold", "zero")
 
 
@@ -52,7 +53,7 @@ class SimulationSettings:
             paper's proposal), ``"force-pi"`` (measured branch-6 force in the feedback, the
             paper's "traditional PI"), or ``"feedforward"`` (no PI: the theoretical force only).
         dt: Control period and integration step [s].
-        trajectory: ``"reference"`` or ``"validation"``.
+        trajectory: ``"reference"``, ``"validation"`` or ``"hold"`` (rest at home).
         duration: Simulated time [s]; ``None`` means the trajectory's length.
         force_entry: Where the force PI enters: ``"feedforward"`` (corrects F6*) or ``"current"``.
         delay: Transport delay in the branch-6 command [s] (paper: 0.2 s), >= 0.
@@ -62,6 +63,13 @@ class SimulationSettings:
         smith: Wrap the force controller in a Smith predictor.
         smith_delay_ratio: Model delay / true delay of the predictor [-].
         smith_gain_ratio: Model gain / true gain of the predictor [-].
+        delay_preview: Send the branch-6 feed-forward (F6*, and the inertia term) early by the
+            (model) delay: the trajectory is planned, so its theoretical force is known ahead.
+            With the Smith predictor the previewed F6* is also the PI's reference (the
+            predictor makes the loop act on the undelayed force); without it the PI compares
+            the current F6* with the delayed measurement. Beyond the paper; off by default.
+        excitation6: Optional step (time [s], amplitude [N]) added to the branch-6 command
+            before the delay: an identification experiment for the Smith model.
         record_dt: Sampling period of the recorded result [s] (a multiple of dt).
         speed_feedforward: Feed the reference slider speed forward in branches 1-5.
         inertia_feedforward: Add branch 6's own rotor inertia times its reference slider
@@ -82,6 +90,8 @@ class SimulationSettings:
     smith: bool = False
     smith_delay_ratio: float = 1.0
     smith_gain_ratio: float = 1.0
+    delay_preview: bool = False
+    excitation6: tuple[float, float] | None = None
     record_dt: float = 0.005
     speed_feedforward: bool = False
     inertia_feedforward: bool = False
@@ -95,9 +105,13 @@ class SimulationSettings:
         if self.controller not in CONTROLLERS:
             raise InputError(f"controller: expected one of {CONTROLLERS}, got "
                              f"{self.controller!r}")
-        if self.trajectory not in ("reference", "validation"):
-            raise InputError(f"trajectory: expected 'reference' or 'validation', got "
+        if self.trajectory not in TRAJECTORIES:
+            raise InputError(f"trajectory: expected one of {TRAJECTORIES}, got "
                              f"{self.trajectory!r}")
+        if self.excitation6 is not None and (len(self.excitation6) != 2 or not all(
+                math.isfinite(x) for x in self.excitation6) or self.excitation6[0] < 0):
+            raise InputError(f"excitation6: expected (time >= 0 [s], amplitude [N]), got "
+                             f"{self.excitation6!r}")
         if self.force_entry not in ENTRIES:
             raise InputError(f"force_entry: expected one of {ENTRIES}, got {self.force_entry!r}")
         if self.delay_initial not in DELAY_INITIAL:
@@ -210,7 +224,10 @@ class SimulationResult:
                 arrays = {k: np.array(z[k]) for k in _ARRAY_FIELDS}
         except (OSError, ValueError) as exc:
             raise InputError(f"{p}: cannot read simulation result ({exc})") from exc
-        settings = SimulationSettings(**meta["settings"])
+        raw = dict(meta["settings"])
+        if raw.get("excitation6") is not None:
+            raw["excitation6"] = tuple(raw["excitation6"])
+        settings = SimulationSettings(**raw)
         return cls(**arrays, settings=settings, robot_fingerprint=meta["robot_fingerprint"],
                    wall_s=float(meta["wall_s"]), completed=bool(meta["completed"]),
                    error=str(meta["error"]))
@@ -287,7 +304,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     from .controllers.servo import ServoBank
     from .controllers.smith_predictor import SmithPredictor
     from .dynamics import KaneModel, PinocchioModel
-    from .trajectory import reference_spec, validation_spec
+    from .trajectory import hold_spec, reference_spec, validation_spec
 
     s = SimulationSettings() if settings is None else settings
     wall0 = time.perf_counter()
@@ -304,7 +321,8 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
         raise DivergenceError(f"the position servo with these gains is unstable: closed-loop "
                               f"pole {worst:.4g} rad/s for a {axis_mass:.1f} kg axis (t = 0 s, "
                               f"before the run)", time=0.0, quantity="servo closed-loop poles")
-    spec = (reference_spec if s.trajectory == "reference" else validation_spec)(robot)
+    spec = {"reference": reference_spec, "validation": validation_spec,
+            "hold": hold_spec}[s.trajectory](robot)
     duration = spec.duration if s.duration is None else s.duration
     dt = s.dt
     n_steps = int(round(duration / dt))
@@ -375,6 +393,17 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     line = DelayLine(s.delay, dt, initial=(u0 if s.delay_initial == "hold" else 0.0),
                      rounding="nearest") if s.delay > 0 else None
 
+    # Feed-forward preview: index shift of the planned F6* (clamped at the end of the path).
+    tau_m = s.smith_delay_ratio * s.delay if s.smith else s.delay
+    n_prev = int(round(tau_m / dt)) if s.delay_preview else 0
+    ahead = np.minimum(np.arange(n_steps + 1) + n_prev, n_steps)
+    F6_ff = F_theory[ahead, 5] + inertia_ff[ahead]
+    F6_ref = F_theory[ahead, 5] if (s.smith and s.delay_preview) else F_theory[:, 5]
+    inertia_now = inertia_ff if n_prev == 0 else np.zeros_like(inertia_ff)
+    excite = np.zeros(n_steps + 1)
+    if s.excitation6 is not None:
+        excite[t_all >= s.excitation6[0] - 1e-12] = s.excitation6[1]
+
     rec = _Recorder(n_steps // every + 1)
     F_screw = F0.copy()
     currents = F0 / fpa
@@ -412,7 +441,11 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                 fb = float(feedback(_pose_from_middle(q[mid_q])))
             else:
                 fb = F_screw[5]
-            cmd = float(ctl.step(F_theory[k1, 5], fb)) + offset + inertia_ff[k1]
+            if n_prev:
+                cmd = float(ctl.step(F6_ref[k1], fb, F6_ff[k1])) + offset
+            else:
+                cmd = float(ctl.step(F_theory[k1, 5], fb)) + offset + inertia_now[k1]
+            cmd += excite[k1]
             cmd_plant = line.push(cmd) if line is not None else cmd
             f6 = act6.implicit_force(cmd_plant / fpa, dt)
             f15 = bank.implicit_force(s_ref[k1, :5], sl[:5], dt,

@@ -144,6 +144,12 @@ def validation_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
     )
 
 
+def hold_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
+    """Rest at home for ``duration`` seconds (for step-response experiments)."""
+    return TrajectorySpec(name="hold", duration=duration, centre=tuple(robot.home_pose),
+                          amplitudes=(0.0,) * 5, cycles=(1,) * 5, phases=(0.0,) * 5)
+
+
 def reference_trajectory(robot: Robot | None = None, n_samples: int = 1400,
                          duration: float = 7.0) -> Trajectory:
     """The training trajectory sampled at ``n_samples`` points over ``duration`` seconds.

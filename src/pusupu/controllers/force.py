@@ -82,16 +82,18 @@ class ForceController(Controller):
         Args:
             reference: F6* [N].
             measurement: The feedback force F_fb [N] (measured or model-predicted).
-            *extra: Unused.
+            *extra: Optionally the feed-forward force [N] when it differs from ``reference``
+                (e.g. F6* previewed by a known delay); defaults to ``reference``.
         """
         r = float(reference)
+        ff = float(extra[0]) if extra else r
         e = r - float(measurement)
         if not np.isfinite(e):
             raise InputError(f"force controller got a non-finite reference {reference!r} or "
                              f"measurement {measurement!r}")
         self._integral += self._ki_dt * e
         correction = self._kp * e + self._integral
-        return r + correction if self.entry == "feedforward" else correction
+        return ff + correction if self.entry == "feedforward" else correction
 
 
 class OffsetController(Controller):

@@ -59,6 +59,10 @@ DENSE_LOOKUP_MAX = 1 << 20
 CHUNK = 1024
 
 
+#: Relative excursion beyond the training range below which clamping is not reported.
+EXTRAPOLATION_TOLERANCE = 1e-6
+
+
 def default_input_names(n: int) -> tuple[str, ...]:
     """Input names used when none are given: the pose names for n = 5, else x0, x1, ...
 
@@ -148,6 +152,9 @@ class RuleBase:
         c: dict = {
             "act": act, "all_active": act.size == n, "sizes": sizes, "n_grid": n_grid,
             "lo": self.lower[act].copy(), "hi": self.upper[act].copy(), "inv": 1.0 / span,
+            # Excursions below 1e-6 of an input's range (round-off, a simulated plant closed
+            # to 1e-9 m) are clamped silently.
+            "tol": EXTRAPOLATION_TOLERANCE * span,
             "km1": (sizes - 1).astype(float),
             "km2": sizes - 2, "strides": strides, "bits": bits, "bits_b": bits.astype(bool),
             "bits_f": bits.astype(float), "corner_off": bits @ strides,
@@ -307,7 +314,7 @@ class RuleBase:
         u = (xa - c["lo"]) * c["inv"]
         if ((u < 0.0) | (u > 1.0)).any():
             # Compare raw values: the training maximum itself may map to 1 + eps.
-            out = (xa < c["lo"]) | (xa > c["hi"])
+            out = (xa < c["lo"] - c["tol"]) | (xa > c["hi"] + c["tol"])
             if warn and out.any():
                 self._warn_extrapolation(xa, out, stacklevel + 1)
             u = np.clip(u, 0.0, 1.0)
@@ -487,7 +494,8 @@ class RuleBase:
         xa = x if c["all_active"] else x[c["act"]]
         u = (xa - c["lo"]) * c["inv"]
         if u.min() < 0.0 or u.max() > 1.0:
-            out = (xa < c["lo"]) | (xa > c["hi"])  # the training max may map to 1 + eps
+            # The training max may map to 1 + eps.
+            out = (xa < c["lo"] - c["tol"]) | (xa > c["hi"] + c["tol"])
             if out.any():
                 self._warn_extrapolation(xa[None], out[None], 4)
             u = np.clip(u, 0.0, 1.0)

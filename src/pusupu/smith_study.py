@@ -1,0 +1,192 @@
+"""Delay in the redundant branch and its Smith-predictor compensation (paper Sect. 5, 6.3).
+
+Three runs of the 7 s scenario (no delay; delay without the predictor; delay with it), plus the
+beyond-the-paper fix (predictor and a previewed feed-forward), a robustness table over the
+predictor's model delay and gain, and a check of the predictor's branch-6 model against a
+simulated step of the whole robot.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .controllers.smith_model import branch6_linear_model
+from .errors import DivergenceError
+from .metrics import RunMetrics, run_metrics
+from .robot import Robot
+from .simulation import SimulationResult, SimulationSettings, simulate
+
+#: Model-delay ratios and model-gain ratios of the robustness table (the issue's grid).
+DELAY_RATIOS = (0.8, 0.9, 1.0, 1.1, 1.2)
+GAIN_RATIOS = (0.75, 1.0, 1.25)
+
+
+@dataclass(frozen=True)
+class DelayStudy:
+    """The delay scenarios of one controller.
+
+    Attributes:
+        labels: Scenario names, in order.
+        results: One result per scenario.
+        metrics: One metric set per scenario.
+    """
+
+    labels: tuple[str, ...]
+    results: tuple[SimulationResult, ...]
+    metrics: tuple[RunMetrics, ...]
+
+    def table(self) -> str:
+        """Markdown table: E per branch, peak internal force, peak |F|, position error."""
+        head = ("| scenario | E1 | E2 | E3 | E4 | E5 | E6 [N] | peak internal [N] | peak |F| [N] "
+                "| max slider error [mm] |")
+        lines = [head, "|---|---|---|---|---|---|---|---|---|---|"]
+        for lab, m in zip(self.labels, self.metrics, strict=True):
+            es = " | ".join(f"{e:.2f}" for e in m.E)
+            lines.append(f"| {lab} | {es} | {m.peak_internal_force:.1f} | {m.peak_force:.1f} | "
+                         f"{1e3 * m.max_position_error:.3f} |")
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict keyed by scenario."""
+        return {lab: m.to_dict() for lab, m in zip(self.labels, self.metrics, strict=True)}
+
+
+def delay_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
+                delay_initial: str = "hold", base: SimulationSettings | None = None,
+                branch6_model=None, with_preview: bool = True) -> DelayStudy:
+    """Run the delay scenarios.
+
+    Args:
+        robot: The robot.
+        controller: Branch-6 controller variant.
+        delay: Transport delay [s] (paper: 0.2 s).
+        delay_initial: ``"hold"`` or ``"zero"`` (see :class:`SimulationSettings`).
+        base: Other settings (dt, trajectory, ...); ``controller``/delay fields are overridden.
+        branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
+        with_preview: Also run predictor + previewed feed-forward.
+
+    Returns:
+        The study (runs in the order no delay, delay, delay + Smith[, + preview]).
+    """
+    b = SimulationSettings(controller=controller) if base is None else dataclasses.replace(
+        base, controller=controller)
+    cases = [("no delay", dataclasses.replace(b, delay=0.0, smith=False)),
+             (f"delay {delay:g} s", dataclasses.replace(b, delay=delay, smith=False,
+                                                        delay_initial=delay_initial)),
+             (f"delay {delay:g} s + Smith", dataclasses.replace(b, delay=delay, smith=True,
+                                                                delay_initial=delay_initial))]
+    if with_preview:
+        cases.append((f"delay {delay:g} s + Smith + preview", dataclasses.replace(
+            b, delay=delay, smith=True, delay_initial=delay_initial, delay_preview=True)))
+    results = tuple(simulate(robot, s, branch6_model=branch6_model) for _, s in cases)
+    return DelayStudy(labels=tuple(lab for lab, _ in cases), results=results,
+                      metrics=tuple(run_metrics(r) for r in results))
+
+
+@dataclass(frozen=True)
+class RobustnessPoint:
+    """One predictor-mismatch run.
+
+    Attributes:
+        delay_ratio: Model delay / true delay [-].
+        gain_ratio: Model gain / true gain [-].
+        stable: Whether the run completed without divergence.
+        E: Force error per branch (6,) [N] (NaN when unstable).
+        peak_internal_force: [N] (NaN when unstable).
+        error: Divergence message, or "".
+    """
+
+    delay_ratio: float
+    gain_ratio: float
+    stable: bool
+    E: np.ndarray
+    peak_internal_force: float
+    error: str = ""
+
+
+def robustness(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
+               delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
+               base: SimulationSettings | None = None, branch6_model=None
+               ) -> tuple[RobustnessPoint, ...]:
+    """Smith predictor with a mismatched model delay or gain: stable or not, and E.
+
+    The grid is every delay ratio at gain 1 plus every gain ratio at delay ratio 1.
+    """
+    b = SimulationSettings(controller=controller) if base is None else dataclasses.replace(
+        base, controller=controller)
+    pairs = [(r, 1.0) for r in delay_ratios] + [(1.0, g) for g in gain_ratios if g != 1.0]
+    out = []
+    for dr, gr in pairs:
+        s = dataclasses.replace(b, delay=delay, smith=True, smith_delay_ratio=dr,
+                                smith_gain_ratio=gr)
+        try:
+            m = run_metrics(simulate(robot, s, branch6_model=branch6_model))
+            out.append(RobustnessPoint(dr, gr, True, m.E, m.peak_internal_force))
+        except DivergenceError as exc:
+            out.append(RobustnessPoint(dr, gr, False, np.full(6, np.nan), float("nan"),
+                                       str(exc)))
+    return tuple(out)
+
+
+def robustness_table(points: tuple[RobustnessPoint, ...]) -> str:
+    """Markdown table of :func:`robustness`."""
+    lines = ["| model delay / tau | model gain | stable | E1 | E2 | E3 | E4 | E5 | E6 [N] | "
+             "peak internal [N] |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for p in points:
+        es = " | ".join(f"{e:.2f}" for e in p.E)
+        lines.append(f"| {p.delay_ratio:.1f} | {p.gain_ratio:.2f} | "
+                     f"{'yes' if p.stable else 'no'} | {es} | {p.peak_internal_force:.1f} |")
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class ModelCheck:
+    """The Smith model of branch 6 against a simulated step of the whole robot.
+
+    Attributes:
+        t: Time since the step [s], shape (M,).
+        simulated: Branch-6 force change of the robot (step-mean per step) [N], (M,).
+        model: The linear model's response, averaged over each step the same way [N], (M,).
+        amplitude: Step amplitude [N].
+        rms_error: RMS of simulated - model over the window, relative to the amplitude [-].
+        max_error: Largest |simulated - model| relative to the amplitude [-].
+        final_ratio: Simulated over model change at the end of the window [-].
+    """
+
+    t: np.ndarray
+    simulated: np.ndarray
+    model: np.ndarray
+    amplitude: float
+    rms_error: float
+    max_error: float
+    final_ratio: float
+
+
+def check_branch6_model(robot: Robot, dt: float = 1e-3, amplitude: float = 20.0,
+                        window: float = 0.25) -> ModelCheck:
+    """Step the branch-6 command by ``amplitude`` [N] with the robot at rest; compare with Ĝ.
+
+    The plant reports step-mean forces, so the model's response is averaged over each step
+    too (trapezoid of its sampled outputs) before the comparison.
+    """
+    t0 = 0.05
+    res = simulate(robot, SimulationSettings(controller="feedforward", trajectory="hold",
+                                             duration=t0 + window, dt=dt, record_dt=dt,
+                                             excitation6=(t0, amplitude)))
+    k0 = int(round(t0 / dt))
+    y = res.forces_actual[k0:, 5] - res.forces_actual[k0 - 1, 5]
+    m = branch6_linear_model(robot, dt)
+    x = np.zeros(m.a.shape[0])
+    samples = [0.0]
+    for _ in range(y.size):
+        x = m.a @ x + m.b[:, 0] * amplitude
+        samples.append(float((m.c @ x)[0]))
+    s = np.array(samples)
+    model = 0.5 * (s[:-1] + s[1:])
+    err = (y - model) / amplitude
+    return ModelCheck(t=res.t[k0:] - t0, simulated=y, model=model, amplitude=amplitude,
+                      rms_error=float(np.sqrt(np.mean(err * err))),
+                      max_error=float(np.abs(err).max()), final_ratio=float(y[-1] / model[-1]))
