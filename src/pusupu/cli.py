@@ -483,6 +483,30 @@ def _view_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
 
 
+# --------------------------------------------------------------------------- reproduce
+@command("reproduce", "the whole paper reproduction: report.md, index.html, results.json")
+def _reproduce(args: argparse.Namespace) -> int:
+    from .report import reproduce
+    from .robot import load_robot
+
+    def say(line: str) -> None:
+        print(line, file=sys.stderr if args.json else sys.stdout, flush=True)
+
+    results = reproduce(args.out, quick=args.quick, robot=load_robot(args.params),
+                        progress=say)
+    if args.json:
+        _print_json(results)
+    return 0
+
+
+@arguments("reproduce")
+def _reproduce_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="reproduction", help="output directory")
+    p.add_argument("--quick", action="store_true", help="short smoke version (1 s runs)")
+    p.add_argument("--params", default=None, help="parameter TOML file (default: shipped)")
+    p.add_argument("--json", action="store_true", help="print results.json to stdout")
+
+
 # --------------------------------------------------------------------------- bench
 def _import_benchmarks():
     from pathlib import Path

@@ -298,10 +298,9 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     """
     import pinocchio as pin
 
-    from .actuators import PMSMActuator
+    from .actuation import ActuatorBank
     from .controllers.delay import DelayLine
     from .controllers.force import ForceController, ForceGains, OffsetController
-    from .controllers.servo import ServoBank
     from .controllers.smith_predictor import SmithPredictor
     from .dynamics import KaneModel, PinocchioModel
     from .trajectory import hold_spec, reference_spec, validation_spec
@@ -368,10 +367,12 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     q, v = q0[0].copy(), v0[0].copy()
     F0 = F_theory[0].copy()  # at rest, so the static min-norm solution
 
-    bank = ServoBank(motor, gains, n=5, speed_feedforward=s.speed_feedforward)
-    bank.preload(F0[:5])
-    act6 = PMSMActuator(motor, gains, n=1)
-    act6.preload(F0[5] / fpa)
+    act = ActuatorBank(motor, gains, dt)
+    act.preload(F0, motor, gains)
+    arm = base_armature.copy()
+    arm[sv] += act.armature  # the implicit servo terms: constant for a fixed step
+    model.armature = arm
+    gain_v = act.velocity_gain
 
     if s.controller == "feedforward":
         fgains = ForceGains(kp=0.0, ki=0.0)
@@ -407,12 +408,18 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     rec = _Recorder(n_steps // every + 1)
     F_screw = F0.copy()
     currents = F0 / fpa
+    model.armature = arm
     cmd_plant = u0
     tau = np.zeros(model.nv)
-    arm = base_armature.copy()
+
+    cd_list = list(cds)
 
     def closure_gap() -> float:
-        return max(float(np.linalg.norm(c.c1Mc2.translation)) for c in cds)
+        worst = 0.0
+        for c in cd_list:
+            g = c.c1Mc2.translation
+            worst = max(worst, float(g @ g))
+        return math.sqrt(worst)
 
     def partial(msg: str) -> SimulationResult:
         return _assemble(rec, pose_d, s_ref, F_theory, ident.internal_direction, every, s,
@@ -447,23 +454,15 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                 cmd = float(ctl.step(F_theory[k1, 5], fb)) + offset + inertia_now[k1]
             cmd += excite[k1]
             cmd_plant = line.push(cmd) if line is not None else cmd
-            f6 = act6.implicit_force(cmd_plant / fpa, dt)
-            f15 = bank.implicit_force(s_ref[k1, :5], sl[:5], dt,
-                                      v_ref[k1, :5] if s.speed_feedforward else None)
-            arm[sv[:5]] = base_armature[sv[:5]] + f15.armature
-            arm[sv[5]] = base_armature[sv[5]] + f6.armature[0]
-            model.armature = arm
-            tau[sv[:5]] = f15.joint_force(vs[:5])
-            tau[sv[5]] = f6.joint_force(vs[5:])[0]
+            f0 = act.prepare(s_ref[k1, :5], sl[:5], cmd_plant,
+                             v_ref[k1, :5] if s.speed_feedforward else None)
+            tau[sv] = f0 - gain_v * vs
             a = pin.constraintDynamics(model, data, q, v, tau, cms, cds, prox)
             v = v + dt * a
             q = pin.integrate(model, q, dt * v)
             vs_new = v[sv]
-            o15 = bank.commit(vs_new[:5])
-            o6 = act6.commit(vs_new[5:])
-            F_em = np.concatenate([o15.force, o6.force])
+            F_em, currents = act.commit(vs_new)
             F_screw = F_em - m_rot * (vs_new - vs) / dt
-            currents = np.concatenate([o15.current, o6.current])
             if not (np.isfinite(F_screw).all() and np.isfinite(q).all()):
                 raise DivergenceError(f"non-finite state at t = {k1 * dt:.4f} s",
                                       time=k1 * dt, quantity="state")
