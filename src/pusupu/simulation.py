@@ -68,6 +68,9 @@ class SimulationSettings:
             With the Smith predictor the previewed F6* is also the PI's reference (the
             predictor makes the loop act on the undelayed force); without it the PI compares
             the current F6* with the delayed measurement. Beyond the paper; off by default.
+        force_noise: Standard deviation of white noise on the measured branch-6 force that the
+            force-PI feedback reads [N] (0: an ideal sensor). Seeded by ``seed``.
+        seed: Seed of the sensor noise.
         excitation6: Optional step (time [s], amplitude [N]) added to the branch-6 command
             before the delay: an identification experiment for the Smith model.
         record_dt: Sampling period of the recorded result [s] (a multiple of dt).
@@ -91,6 +94,8 @@ class SimulationSettings:
     smith_delay_ratio: float = 1.0
     smith_gain_ratio: float = 1.0
     delay_preview: bool = False
+    force_noise: float = 0.0
+    seed: int = 0
     excitation6: tuple[float, float] | None = None
     record_dt: float = 0.005
     speed_feedforward: bool = False
@@ -122,6 +127,9 @@ class SimulationSettings:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name}: expected a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.force_noise) and self.force_noise >= 0):
+            raise InputError(f"force_noise: expected a finite number >= 0 N, got "
+                             f"{self.force_noise!r}")
         if not (math.isfinite(self.delay) and self.delay >= 0):
             raise InputError(f"delay: expected a finite number >= 0 s, got {self.delay!r}")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
@@ -401,6 +409,8 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     F6_ff = F_theory[ahead, 5] + inertia_ff[ahead]
     F6_ref = F_theory[ahead, 5] if (s.smith and s.delay_preview) else F_theory[:, 5]
     inertia_now = inertia_ff if n_prev == 0 else np.zeros_like(inertia_ff)
+    noise = (np.random.default_rng(s.seed).normal(0.0, s.force_noise, n_steps + 1)
+             if s.force_noise > 0 else np.zeros(n_steps + 1))
     excite = np.zeros(n_steps + 1)
     if s.excitation6 is not None:
         excite[t_all >= s.excitation6[0] - 1e-12] = s.excitation6[1]
@@ -447,7 +457,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             if feedback is not None:
                 fb = float(feedback(_pose_from_middle(q[mid_q])))
             else:
-                fb = F_screw[5]
+                fb = F_screw[5] + noise[k]
             if n_prev:
                 cmd = float(ctl.step(F6_ref[k1], fb, F6_ff[k1])) + offset
             else:
