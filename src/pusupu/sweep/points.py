@@ -1,0 +1,224 @@
+r"""Expansion of a SPEC into points, each with a key that hashes every setting it runs with.
+
+Grid axes form a Cartesian product in SPEC order; the random axes form ``samples`` joint draws
+that every grid combination shares (common random numbers: two controllers see the same mass
+errors). Each random parameter has its own generator, seeded by (``seed``, CRC-32 of its name),
+so its draws do not depend on the other parameters, and raising ``samples`` keeps the first
+draws (both ``uniform`` and ``normal`` consume the stream in order; a truncated normal keeps the
+accepted values of that stream).
+
+A point's key is the SHA-256 of a canonical JSON (sorted keys, exact float reprs) of everything
+that determines its result: the complete :class:`~pusupu.simulation.SimulationSettings` (fixed
+ones and defaults included), the robot parameters, the robot fingerprint
+(:func:`pusupu.urdf.robot_fingerprint`), the robot variation (mass scales, gains, T–S partition)
+and how mass errors are modelled. Two points with one key are one computation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import inspect
+import json
+import math
+import zlib
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..params import RobotParams
+from ..robot import Robot
+from ..simulation import SimulationSettings
+from .spec import GridAxis, RandomAxis, SpecError, SweepSpec
+
+#: Version of the point format; part of every key.
+POINT_FORMAT = "pusupu.sweep.point/1"
+MASS_ERROR_MODELS = ("none", "everywhere", "plant")
+
+
+def plant_robot_supported() -> bool:
+    """Whether :func:`pusupu.simulation.simulate` takes a separate ``plant_robot``."""
+    from ..simulation import simulate
+
+    return "plant_robot" in inspect.signature(simulate).parameters
+
+
+@dataclass(frozen=True)
+class RobotVariation:
+    """How a point's robot and controllers differ from the nominal robot.
+
+    Attributes:
+        link_mass_scale: Factor on the mass m_L of the six links [-].
+        platform_mass_scale: Factor on the platform mass m_d [-].
+        force_kp: Branch-6 force PI proportional gain K_P [-] (absolute, not a factor).
+        force_ki: Branch-6 force PI integral gain K_I [1/s].
+        position_kp: Position-loop gain K_p of branches 1-5 [1/s].
+        ts_partitions: Fuzzy sets per pose input of the fuzzy-PI's T–S model of F6 (5,): the
+            SPEC's ``ts_partition`` K on every input, else
+            :data:`~pusupu.identification.DEFAULT_PARTITIONS` (spelled out, so that a change
+            of the default changes the keys).
+        mass_error_model: ``"none"`` (nominal masses), ``"everywhere"`` (the scaled robot is
+            both the plant and the controllers' model: a different, perfectly known robot) or
+            ``"plant"`` (only the plant is scaled; needs ``simulate(..., plant_robot=...)``).
+    """
+
+    link_mass_scale: float = 1.0
+    platform_mass_scale: float = 1.0
+    force_kp: float = math.nan
+    force_ki: float = math.nan
+    position_kp: float = math.nan
+    ts_partitions: tuple[int, ...] = ()
+    mass_error_model: str = "none"
+
+    def apply(self, params: RobotParams, masses: bool = True) -> RobotParams:
+        """``params`` with these gains and (when ``masses``) these mass scales."""
+        c = dataclasses.replace(params.controller, force_kp=self.force_kp,
+                                force_ki=self.force_ki, position_kp=self.position_kp)
+        i = params.inertia
+        if masses:
+            i = dataclasses.replace(i, link_mass=i.link_mass * self.link_mass_scale,
+                                    platform_mass=i.platform_mass * self.platform_mass_scale)
+        return dataclasses.replace(params, controller=c, inertia=i)
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One closed-loop run of a sweep.
+
+    Attributes:
+        index: Position in the sweep (row of the table), from 0.
+        values: The varied parameters' values, as (name, value) pairs in SPEC order.
+        draw: Index of the random draw, or ``None`` without random parameters.
+        settings: The complete simulation settings.
+        variation: The robot and controller variation.
+        params: The nominal robot parameters.
+        robot_fingerprint: :func:`~pusupu.urdf.robot_fingerprint` of the nominal robot.
+        key: SHA-256 (hex) of :meth:`canonical`.
+    """
+
+    index: int
+    values: tuple[tuple[str, Any], ...]
+    draw: int | None
+    settings: SimulationSettings
+    variation: RobotVariation
+    params: RobotParams
+    robot_fingerprint: str
+    key: str = ""
+
+    def canonical(self) -> dict[str, Any]:
+        """Everything that determines this point's result, as JSON-ready data."""
+        params = dataclasses.asdict(self.params)
+        params.pop("source", None)  # where the numbers came from does not change the result
+        return {"format": POINT_FORMAT, "settings": self.settings.to_dict(),
+                "robot_params": params, "robot_fingerprint": self.robot_fingerprint,
+                "variation": dataclasses.asdict(self.variation)}
+
+    def robots(self) -> tuple[Robot, Robot]:
+        """The robot the controllers (theory, T–S model, Smith model) use, and the plant."""
+        v = self.variation
+        if v.mass_error_model == "plant":
+            return (Robot.from_params(v.apply(self.params, masses=False)),
+                    Robot.from_params(v.apply(self.params)))
+        robot = Robot.from_params(v.apply(self.params))
+        return robot, robot
+
+    def label(self) -> str:
+        """``name=value, ...`` of the varied parameters (for messages)."""
+        parts = [f"{k}={v!r}" for k, v in self.values]
+        if self.draw is not None:
+            parts.append(f"draw={self.draw}")
+        return ", ".join(parts)
+
+
+def canonical_json(data: Any) -> str:
+    """Sorted-key JSON without whitespace; floats as their exact shortest repr."""
+    return json.dumps(data, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def point_key(point: SweepPoint) -> str:
+    """SHA-256 (hex) of the point's canonical settings."""
+    return hashlib.sha256(canonical_json(point.canonical()).encode("utf-8")).hexdigest()
+
+
+def draw_values(axis: RandomAxis, samples: int, seed: int) -> np.ndarray:
+    """The ``samples`` draws of one random parameter, shape (samples,), in its unit."""
+    rng = np.random.default_rng([seed, zlib.crc32(axis.name.encode("utf-8"))])
+    if axis.distribution == "uniform":
+        return rng.uniform(axis.low, axis.high, samples)
+    out: list[float] = []
+    while len(out) < samples:
+        z = rng.normal(axis.mean, axis.std, max(64, samples))
+        out.extend(z[(z >= axis.low) & (z <= axis.high)].tolist())
+    return np.array(out[:samples])
+
+
+def _variation(values: dict[str, Any], params: RobotParams, mode_if_scaled: str) -> RobotVariation:
+    from ..identification import DEFAULT_PARTITIONS
+
+    c = params.controller
+    k = values.get("ts_partition")
+    link = float(values.get("link_mass_scale", 1.0))
+    plat = float(values.get("platform_mass_scale", 1.0))
+    return RobotVariation(
+        link_mass_scale=link, platform_mass_scale=plat,
+        force_kp=float(values.get("force_kp", c.force_kp)),
+        force_ki=float(values.get("force_ki", c.force_ki)),
+        position_kp=float(values.get("position_kp", c.position_kp)),
+        ts_partitions=tuple(DEFAULT_PARTITIONS) if k is None else (int(k),) * 5,
+        mass_error_model="none" if link == plat == 1.0 else mode_if_scaled)
+
+
+def expand_points(spec: SweepSpec, params: RobotParams | None = None) -> tuple[SweepPoint, ...]:
+    """All points of a sweep, in table order, with their keys.
+
+    Args:
+        spec: The validated SPEC.
+        params: Nominal robot parameters (default: ``spec.params_file``, or the shipped ones).
+
+    Returns:
+        The points; grid combinations vary fastest along the last axis, and the draws of the
+        random parameters innermost.
+
+    Raises:
+        SpecError: A combination of values that the simulation rejects (the message names the
+            point), or an unreadable robot parameter file.
+    """
+    import itertools
+
+    from ..errors import ParameterError
+    from ..params import load_params
+    from ..urdf import robot_fingerprint
+
+    if params is None:
+        try:
+            params = load_params(spec.params_file)
+        except ParameterError as exc:
+            raise SpecError(spec.source, "[sweep] params", str(exc)) from None
+    fingerprint = robot_fingerprint(Robot.from_params(params))
+    mode = "plant" if plant_robot_supported() else "everywhere"
+    grid = [a for a in spec.axes if isinstance(a, GridAxis)]
+    rand = [a for a in spec.axes if isinstance(a, RandomAxis)]
+    draws = {a.name: draw_values(a, spec.samples, spec.seed) for a in rand}
+    settings_names = {f.name for f in dataclasses.fields(SimulationSettings)}
+    fixed = dict(spec.fixed)
+    points: list[SweepPoint] = []
+    for combo in itertools.product(*(a.values for a in grid)):
+        for d in range(spec.samples) if rand else (None,):
+            chosen = dict(zip((a.name for a in grid), combo, strict=True))
+            if d is not None:
+                chosen.update({k: float(v[d]) for k, v in draws.items()})
+            values = tuple((a.name, chosen[a.name]) for a in spec.axes)
+            merged = {**fixed, **chosen}
+            kwargs = {k: v for k, v in merged.items() if k in settings_names}
+            label = ", ".join(f"{k}={v!r}" for k, v in values) + (
+                "" if d is None else f", draw={d}")
+            try:
+                settings = SimulationSettings(**kwargs)
+            except (TypeError, ValueError) as exc:
+                raise SpecError(spec.source, f"point {{{label}}}", str(exc)) from None
+            p = SweepPoint(index=len(points), values=values, draw=d, settings=settings,
+                           variation=_variation(merged, params, mode), params=params,
+                           robot_fingerprint=fingerprint)
+            points.append(dataclasses.replace(p, key=point_key(p)))
+    return tuple(points)

@@ -1,0 +1,642 @@
+r"""The sweep SPEC: a TOML file naming the varied parameters, the fixed settings and the outputs.
+
+A SPEC has four tables (``docs/sweep.md`` has a full example):
+
+* ``[sweep]``: ``name``, ``controller`` (one variant or a list: a grid axis), ``metrics`` (names
+  from :class:`~pusupu.metrics.RunMetrics`), ``samples`` and ``seed`` (random draws), ``format``
+  (``"parquet"`` or ``"csv"``), ``out`` (output folder) and ``params`` (robot TOML), the paths
+  relative to the SPEC file.
+* ``[fixed]``: settings held constant, ``name = value``.
+* ``[parameters.<name>]``: a varied parameter, as a grid (``values = [...]`` or
+  ``start``/``stop``/``num``) or a seeded random draw (``distribution = "uniform"`` with ``low``
+  and ``high``, or ``"normal"`` with ``mean``, ``std`` and optional truncation bounds ``low``,
+  ``high``).
+* ``[plot]`` (or several ``[[plot]]``): ``metric``, ``x`` and optionally ``y``.
+
+Every name is either a :class:`~pusupu.simulation.SimulationSettings` field or one of the robot
+variations of :data:`ROBOT_PARAMETERS` (mass scales, controller gains, T–S partition). A bad
+SPEC raises :class:`SpecError` naming the file and the key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+DISTRIBUTIONS = ("uniform", "normal")
+TABLE_FORMATS = ("parquet", "csv")
+#: Metric columns that measure the machine, not the run (they differ between workers).
+TIMING_METRICS = ("realtime_factor",)
+#: Metrics kept when the SPEC names none.
+DEFAULT_METRICS = ("E", "peak_internal_force", "max_position_error")
+_POSE_NAMES = ("x", "y", "z", "alpha", "beta")
+#: Most panels in one sweep figure (combinations of the grid parameters not on its axes).
+MAX_PANELS = 12
+
+
+class SpecError(InputError):
+    """A sweep SPEC is malformed; the message names the file and the offending key.
+
+    Attributes:
+        source: The SPEC file (or the label given for in-memory data).
+        key: The offending key, e.g. ``"[parameters.delay]"``.
+    """
+
+    def __init__(self, source: object, key: str, message: str):
+        super().__init__(f"{source}: {key}: {message}")
+        self.source = source
+        self.key = key
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """What a SPEC name means.
+
+    Attributes:
+        name: The SPEC name.
+        kind: Value type: ``float``, ``int``, ``bool``, ``str`` or ``tuple``.
+        unit: Unit of the value, e.g. ``"s"`` (``"-"`` when dimensionless).
+        doc: One line for users.
+        target: ``"settings"`` (a :class:`SimulationSettings` field) or ``"robot"`` (a variation
+            of the robot or of its controllers).
+        minimum: Smallest admissible value (numbers only), or ``None``.
+        strict: Whether the minimum itself is excluded.
+        choices: The admissible strings (``str`` only), or ``()`` for any.
+    """
+
+    name: str
+    kind: type
+    unit: str
+    doc: str
+    target: str
+    minimum: float | None = None
+    strict: bool = False
+    choices: tuple[str, ...] = ()
+
+    def coerce(self, value: Any) -> Any:
+        """``value`` as this parameter's type, checked against its domain.
+
+        Raises:
+            ValueError: Wrong type or out of the domain (the message says what is expected).
+        """
+        if self.kind is bool:
+            if not isinstance(value, bool):
+                raise ValueError(f"expected true or false, got {value!r}")
+            return value
+        if self.kind is str:
+            if not isinstance(value, str):
+                raise ValueError(f"expected a string, got {value!r}")
+            if self.choices and value not in self.choices:
+                raise ValueError(f"expected one of {list(self.choices)}, got {value!r}")
+            return value
+        if self.kind is tuple:
+            if not isinstance(value, (list, tuple)):
+                raise ValueError(f"expected a list, got {value!r}")
+            return tuple(value)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"expected a finite number, got {value!r}")
+        if self.kind is int:
+            if int(value) != value:
+                raise ValueError(f"expected an integer, got {value!r}")
+            value = int(value)
+        else:
+            value = float(value)
+        if self.minimum is not None and (value < self.minimum or (self.strict and
+                                                                  value == self.minimum)):
+            op = ">" if self.strict else ">="
+            raise ValueError(f"expected a value {op} {self.minimum:g} {self.unit}, got {value!r}")
+        return value
+
+
+#: Variations of the robot and its controllers (not fields of SimulationSettings).
+ROBOT_PARAMETERS: dict[str, ParameterInfo] = {p.name: p for p in (
+    ParameterInfo("link_mass_scale", float, "-", "factor on the mass m_L of the six links",
+                  "robot", 0.0, strict=True),
+    ParameterInfo("platform_mass_scale", float, "-", "factor on the platform mass m_d",
+                  "robot", 0.0, strict=True),
+    ParameterInfo("force_kp", float, "-", "branch-6 force PI proportional gain K_P",
+                  "robot", 0.0),
+    ParameterInfo("force_ki", float, "1/s", "branch-6 force PI integral gain K_I",
+                  "robot", 0.0),
+    ParameterInfo("position_kp", float, "1/s", "position-loop gain K_p of branches 1-5",
+                  "robot", 0.0, strict=True),
+    ParameterInfo("ts_partition", int, "-", "fuzzy sets K on every pose input of the fuzzy-PI's "
+                  "T-S model of F6 (K^5 rules)", "robot", 2.0),
+)}
+
+#: Units and domains of the SimulationSettings fields this module knows; a field added later
+#: is still accepted (typed from its annotation, its domain checked by SimulationSettings).
+_SETTINGS_INFO: dict[str, tuple[str, str, float | None, bool]] = {
+    "dt": ("s", "control period and integration step", 0.0, True),
+    "duration": ("s", "simulated time (default: the trajectory's 7 s)", 0.0, True),
+    "delay": ("s", "transport delay tau in the branch-6 command", 0.0, False),
+    "smith_delay_ratio": ("-", "Smith model delay / true delay", 0.0, True),
+    "smith_gain_ratio": ("-", "Smith model gain / true gain", 0.0, True),
+    "record_dt": ("s", "sampling period of the recorded signals", 0.0, True),
+    "max_closure_m": ("m", "divergence bound on the loop-closure gap", 0.0, True),
+    "max_force_n": ("N", "divergence bound on any slider force", 0.0, True),
+    "max_current_a": ("A", "divergence bound on any q-axis current", 0.0, True),
+}
+
+
+def _settings_choices() -> dict[str, tuple[str, ...]]:
+    from .. import simulation
+    from ..controllers.force import ENTRIES
+
+    return {"controller": tuple(simulation.CONTROLLERS),
+            "trajectory": tuple(getattr(simulation, "TRAJECTORIES", ("reference", "validation"))),
+            "force_entry": tuple(ENTRIES),
+            "delay_initial": tuple(simulation.DELAY_INITIAL)}
+
+
+def _attribute_docs(cls: type) -> dict[str, str]:
+    """The first sentence of each entry of a google-style ``Attributes:`` docstring section."""
+    import re
+
+    doc = cls.__doc__ or ""
+    section = doc.split("Attributes:", 1)[1] if "Attributes:" in doc else ""
+    out: dict[str, str] = {}
+    for m in re.finditer(r"^\s{4,8}(\w+): (.*?)(?=^\s{4,8}\w+: |\Z)", section, re.M | re.S):
+        text = " ".join(m.group(2).split())
+        out[m.group(1)] = text.split(". ")[0].rstrip(".")
+    return out
+
+
+def _kind_of(annotation: object) -> type:
+    text = str(annotation)
+    for word, kind in (("bool", bool), ("str", str), ("tuple", tuple), ("int", int),
+                       ("float", float)):
+        if word in text:
+            return kind
+    return float
+
+
+def parameter_info() -> dict[str, ParameterInfo]:
+    """Every name a SPEC may fix or vary: SimulationSettings fields and robot variations."""
+    from ..simulation import SimulationSettings
+
+    choices = _settings_choices()
+    docs = _attribute_docs(SimulationSettings)
+    out: dict[str, ParameterInfo] = {}
+    for f in dataclasses.fields(SimulationSettings):
+        unit, doc, minimum, strict = _SETTINGS_INFO.get(f.name, ("-", "", None, False))
+        out[f.name] = ParameterInfo(f.name, _kind_of(f.type), unit,
+                                    doc or docs.get(f.name, "see SimulationSettings"),
+                                    "settings", minimum, strict, choices.get(f.name, ()))
+    out.update(ROBOT_PARAMETERS)
+    return out
+
+
+def metric_names() -> dict[str, tuple[str, ...]]:
+    """RunMetrics field -> the table columns it expands to (E -> E1..E6, ...)."""
+    from ..metrics import RunMetrics
+
+    out: dict[str, tuple[str, ...]] = {}
+    for f in dataclasses.fields(RunMetrics):
+        if f.name in ("wall_s", "completed"):
+            continue  # columns of every row anyway (wall_s, stable)
+        if f.name in ("E", "max_force_error"):
+            out[f.name] = tuple(f"{f.name}{i}" for i in range(1, 7))
+        elif f.name == "max_pose_error":
+            out[f.name] = tuple(f"max_pose_error_{n}" for n in _POSE_NAMES)
+        else:
+            out[f.name] = (f.name,)
+    return out
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """A parameter taking each of a list of values.
+
+    Attributes:
+        name: Parameter name.
+        values: The values, in order, without duplicates.
+    """
+
+    name: str
+    values: tuple[Any, ...]
+
+
+@dataclass(frozen=True)
+class RandomAxis:
+    """A parameter drawn at random, ``samples`` times, from a seeded generator.
+
+    Attributes:
+        name: Parameter name.
+        distribution: ``"uniform"`` on [low, high] or ``"normal"`` (mean, std) truncated to
+            [low, high] by rejection.
+        low: Lower bound (``-inf`` for an untruncated normal), in the parameter's unit.
+        high: Upper bound (``inf`` for an untruncated normal), in the parameter's unit.
+        mean: Mean of the normal (``nan`` for uniform).
+        std: Standard deviation of the normal (``nan`` for uniform).
+    """
+
+    name: str
+    distribution: str
+    low: float
+    high: float
+    mean: float = math.nan
+    std: float = math.nan
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    """One figure of a metric over one or two varied parameters.
+
+    Attributes:
+        metric: Table column to show, e.g. ``"E6"``.
+        x: Parameter on the horizontal axis.
+        y: Parameter on the vertical axis (a heat map), or ``None`` (a line plot).
+    """
+
+    metric: str
+    x: str
+    y: str | None = None
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed and validated SPEC.
+
+    Attributes:
+        source: The SPEC file (or a label for in-memory data), quoted in errors.
+        name: Sweep name.
+        axes: Varied parameters in SPEC order (the controller axis first when given in
+            ``[sweep]``); grid axes form a Cartesian product, random axes one joint draw.
+        fixed: Fixed settings as sorted (name, value) pairs.
+        samples: Number of random draws (1 when there is no random axis).
+        seed: Seed of the random draws.
+        metrics: Table columns of the kept metrics (expanded: E1..E6, ...).
+        plots: Figures to draw.
+        table_format: ``"parquet"`` or ``"csv"``.
+        out: Output folder from the SPEC (resolved against its folder), or ``None``.
+        params_file: Robot parameter TOML (resolved), or ``None`` for the shipped one.
+        text: The SPEC's text ("" for in-memory data), copied next to the results.
+    """
+
+    source: str
+    name: str
+    axes: tuple[GridAxis | RandomAxis, ...]
+    fixed: tuple[tuple[str, Any], ...]
+    samples: int = 1
+    seed: int = 0
+    metrics: tuple[str, ...] = ()
+    plots: tuple[PlotSpec, ...] = ()
+    table_format: str = "parquet"
+    out: Path | None = None
+    params_file: Path | None = None
+    text: str = ""
+
+    @property
+    def varied(self) -> tuple[str, ...]:
+        """Names of the varied parameters, in order."""
+        return tuple(a.name for a in self.axes)
+
+    @property
+    def has_random(self) -> bool:
+        """Whether some parameter is drawn at random."""
+        return any(isinstance(a, RandomAxis) for a in self.axes)
+
+    @property
+    def n_points(self) -> int:
+        """Number of points: product of the grid sizes times the number of draws."""
+        n = self.samples
+        for a in self.axes:
+            if isinstance(a, GridAxis):
+                n *= len(a.values)
+        return n
+
+
+_TOP = ("sweep", "fixed", "parameters", "plot")
+_SWEEP_KEYS = ("name", "controller", "metrics", "samples", "seed", "format", "out", "params")
+_GRID_KEYS = ("values", "start", "stop", "num")
+_RANDOM_KEYS = ("distribution", "low", "high", "mean", "std")
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read and validate a SPEC file.
+
+    Args:
+        path: The TOML file.
+
+    Returns:
+        The validated spec (paths in it resolved against the file's folder).
+
+    Raises:
+        SpecError: Unreadable file, invalid TOML, or a bad key (named).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise SpecError(p, "file", f"cannot read the SPEC ({exc.strerror})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(p, "file", f"not valid TOML ({exc})") from exc
+    return parse_spec(data, source=str(p), base_dir=p.parent, text=text, default_name=p.stem)
+
+
+def _number(source: str, key: str, table: dict, name: str, info: ParameterInfo) -> float:
+    try:
+        return float(info.coerce(table[name])) if info.kind in (int, float) else math.nan
+    except ValueError as exc:
+        raise SpecError(source, key, f"{name}: {exc}") from None
+
+
+def _bound(source: str, key: str, table: dict, name: str, default: float) -> float:
+    v = table.get(name, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
+        raise SpecError(source, key, f"{name}: expected a number, got {v!r}")
+    return float(v)
+
+
+def _parse_axis(source: str, name: str, table: Any, info: ParameterInfo,
+                key: str | None = None) -> GridAxis | RandomAxis:
+    key = key or f"[parameters.{name}]"
+    if not isinstance(table, dict):
+        raise SpecError(source, key, "expected a table (values = [...], start/stop/num, or "
+                        "distribution = ...)")
+    unknown = sorted(set(table) - set(_GRID_KEYS) - set(_RANDOM_KEYS))
+    if unknown:
+        raise SpecError(source, key, f"unknown key(s) {unknown}; expected values, "
+                        f"start/stop/num, or distribution with low/high/mean/std")
+    if "distribution" in table:
+        if set(table) & set(_GRID_KEYS):
+            raise SpecError(source, key, "give either a grid (values or start/stop/num) or a "
+                            "distribution, not both")
+        return _parse_random(source, key, name, table, info)
+    if "values" in table:
+        if set(table) & {"start", "stop", "num"}:
+            raise SpecError(source, key, "give either values or start/stop/num, not both")
+        raw = table["values"]
+        if not isinstance(raw, list):
+            raise SpecError(source, key, f"values: expected a list, got {raw!r}")
+        if not raw:
+            raise SpecError(source, key, "empty grid")
+        values = []
+        for v in raw:
+            try:
+                values.append(info.coerce(v))
+            except ValueError as exc:
+                raise SpecError(source, key, f"value {v!r}: {exc}") from None
+    elif {"start", "stop", "num"} & set(table):
+        missing = [k for k in ("start", "stop", "num") if k not in table]
+        if missing:
+            raise SpecError(source, key, f"missing {missing} (a range needs start, stop and num)")
+        if info.kind not in (int, float):
+            raise SpecError(source, key, f"start/stop/num needs a number parameter; {name} is "
+                            f"{info.kind.__name__}: use values = [...]")
+        num = table["num"]
+        if isinstance(num, bool) or not isinstance(num, int):
+            raise SpecError(source, key, f"num: expected an integer, got {num!r}")
+        if num < 1:
+            raise SpecError(source, key, f"bad range: num = {num} (expected >= 1): empty grid")
+        start = _bound(source, key, table, "start", 0.0)
+        stop = _bound(source, key, table, "stop", 0.0)
+        if start > stop:
+            raise SpecError(source, key, f"bad range: start = {start:g} > stop = {stop:g}")
+        if num > 1 and start == stop:
+            raise SpecError(source, key, f"bad range: start = stop = {start:g} with num = {num} "
+                            f"repeats one value")
+        step = (stop - start) / (num - 1) if num > 1 else 0.0
+        # Rounded to 12 significant digits, so that 0.05..0.2 in 4 steps gives 0.15 (not
+        # 0.15000000000000002): table values and keys read as the user wrote them.
+        raw = [float(f"{start + i * step:.12g}") for i in range(num - 1)] + [stop] \
+            if num > 1 else [start]
+        values = []
+        for v in raw:
+            try:
+                values.append(info.coerce(v))
+            except ValueError as exc:
+                raise SpecError(source, key, f"value {v!r}: {exc}") from None
+    else:
+        raise SpecError(source, key, "empty grid: give values = [...], start/stop/num, or a "
+                        "distribution")
+    seen = set()
+    for v in values:
+        if v in seen:
+            raise SpecError(source, key, f"duplicate value {v!r}")
+        seen.add(v)
+    return GridAxis(name, tuple(values))
+
+
+def _parse_random(source: str, key: str, name: str, table: dict,
+                  info: ParameterInfo) -> RandomAxis:
+    dist = table["distribution"]
+    if dist not in DISTRIBUTIONS:
+        raise SpecError(source, key, f"distribution: expected one of {list(DISTRIBUTIONS)}, "
+                        f"got {dist!r}")
+    if info.kind is not float:
+        raise SpecError(source, key, f"random draws need a real-valued parameter; {name} is "
+                        f"{info.kind.__name__}: use a grid")
+    if dist == "uniform":
+        extra = sorted({"mean", "std"} & set(table))
+        if extra:
+            raise SpecError(source, key, f"{extra} do not apply to a uniform draw (low, high)")
+        for b in ("low", "high"):
+            if b not in table:
+                raise SpecError(source, key, f"a uniform draw needs low and high (missing {b})")
+        low, high = _number(source, key, table, "low", info), _number(source, key, table,
+                                                                       "high", info)
+        if not low < high:
+            raise SpecError(source, key, f"bad range: low = {low:g} must be < high = {high:g}")
+        return RandomAxis(name, dist, low, high)
+    for b in ("mean", "std"):
+        if b not in table:
+            raise SpecError(source, key, f"a normal draw needs mean and std (missing {b})")
+    mean = _bound(source, key, table, "mean", 0.0)
+    std = _bound(source, key, table, "std", 0.0)
+    if not (math.isfinite(std) and std > 0):
+        raise SpecError(source, key, f"std: expected a finite number > 0, got {std!r}")
+    low = _number(source, key, table, "low", info) if "low" in table else -math.inf
+    high = _number(source, key, table, "high", info) if "high" in table else math.inf
+    if info.minimum is not None and low < info.minimum:
+        raise SpecError(source, key, f"{name} must be {'>' if info.strict else '>='} "
+                        f"{info.minimum:g}: give a truncation bound low >= {info.minimum:g}")
+    if not low < high:
+        raise SpecError(source, key, f"bad range: low = {low:g} must be < high = {high:g}")
+    # Rejection sampling needs a reasonable acceptance rate.
+    z_lo, z_hi = (low - mean) / std, (high - mean) / std
+    accept = 0.5 * (math.erf(z_hi / math.sqrt(2)) - math.erf(z_lo / math.sqrt(2)))
+    if accept < 1e-3:
+        raise SpecError(source, key, f"[low, high] holds only {accept:.1e} of the normal's mass: "
+                        f"move the bounds towards the mean")
+    return RandomAxis(name, dist, low, high, mean, std)
+
+
+def _parse_plot(source: str, key: str, table: Any, varied: tuple[str, ...],
+                metrics: dict[str, tuple[str, ...]]) -> PlotSpec:
+    if not isinstance(table, dict):
+        raise SpecError(source, key, "expected a table with metric, x and optionally y")
+    unknown = sorted(set(table) - {"metric", "x", "y"})
+    if unknown:
+        raise SpecError(source, key, f"unknown key(s) {unknown}; expected metric, x, y")
+    for k in ("metric", "x"):
+        if k not in table:
+            raise SpecError(source, key, f"missing {k}")
+    columns = {c for cols in metrics.values() for c in cols} | {"wall_s", "sim_wall_s"}
+    metric = table["metric"]
+    if metric in metrics and len(metrics[metric]) > 1:
+        raise SpecError(source, f"{key} metric", f"{metric!r} has several columns: pick one of "
+                        f"{list(metrics[metric])}")
+    if metric not in columns:
+        raise SpecError(source, f"{key} metric", f"unknown metric {metric!r}; expected one of "
+                        f"{sorted(columns)}")
+    axes = [table["x"]] + ([table["y"]] if "y" in table else [])
+    for k, v in zip(("x", "y"), axes, strict=False):
+        if v not in varied:
+            raise SpecError(source, f"{key} {k}", f"{v!r} is not a varied parameter; expected "
+                            f"one of {list(varied)}")
+    if len(axes) == 2 and axes[0] == axes[1]:
+        raise SpecError(source, key, f"x and y are both {axes[0]!r}")
+    return PlotSpec(metric=metric, x=axes[0], y=axes[1] if len(axes) == 2 else None)
+
+
+def parse_spec(data: dict[str, Any], source: str = "SPEC.toml", base_dir: str | Path | None = None,
+               text: str = "", default_name: str = "sweep") -> SweepSpec:
+    """Validate a SPEC read from TOML.
+
+    Args:
+        data: The TOML document as a dict.
+        source: Label quoted in errors (the file name).
+        base_dir: Folder the SPEC's relative paths (``out``, ``params``) refer to (default: the
+            current folder).
+        text: The SPEC's text, kept for provenance.
+        default_name: Sweep name when ``[sweep] name`` is absent.
+
+    Returns:
+        The validated spec.
+
+    Raises:
+        SpecError: Unknown table, parameter, metric or controller; empty grid; bad range; a
+            parameter both fixed and varied; ... (the message names the key).
+    """
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+    unknown = sorted(set(data) - set(_TOP))
+    if unknown:
+        raise SpecError(source, f"[{unknown[0]}]", f"unknown table; expected {list(_TOP)}")
+    infos = parameter_info()
+    sweep = data.get("sweep", {})
+    if not isinstance(sweep, dict):
+        raise SpecError(source, "[sweep]", "expected a table")
+    bad = sorted(set(sweep) - set(_SWEEP_KEYS))
+    if bad:
+        raise SpecError(source, f"[sweep] {bad[0]}", f"unknown key; expected {list(_SWEEP_KEYS)}")
+
+    axes: list[GridAxis | RandomAxis] = []
+    if "controller" in sweep:
+        ctl = sweep["controller"]
+        values = ctl if isinstance(ctl, list) else [ctl]
+        if not values:
+            raise SpecError(source, "[sweep] controller", "empty grid")
+        if not all(isinstance(v, str) for v in values):
+            raise SpecError(source, "[sweep] controller", f"expected a string or a list of "
+                            f"strings, got {ctl!r}")
+        axes.append(_parse_axis(source, "controller", {"values": values}, infos["controller"],
+                                key="[sweep] controller"))
+
+    params = data.get("parameters", {})
+    if not isinstance(params, dict):
+        raise SpecError(source, "[parameters]", "expected tables [parameters.<name>]")
+    for name, table in params.items():
+        if name not in infos:
+            raise SpecError(source, f"[parameters.{name}]", f"unknown parameter; expected one of "
+                            f"{sorted(infos)}")
+        if name == "controller" and "controller" in sweep:
+            raise SpecError(source, "[parameters.controller]", "the controller is already given "
+                            "in [sweep] controller")
+        axes.append(_parse_axis(source, name, table, infos[name]))
+
+    fixed_raw = data.get("fixed", {})
+    if not isinstance(fixed_raw, dict):
+        raise SpecError(source, "[fixed]", "expected a table of name = value")
+    fixed: dict[str, Any] = {}
+    for name, value in fixed_raw.items():
+        if name not in infos:
+            raise SpecError(source, f"[fixed] {name}", f"unknown parameter; expected one of "
+                            f"{sorted(infos)}")
+        if any(a.name == name for a in axes):
+            raise SpecError(source, f"[fixed] {name}", "also varied in [parameters] (or "
+                            "[sweep] controller): keep one")
+        try:
+            fixed[name] = infos[name].coerce(value)
+        except ValueError as exc:
+            raise SpecError(source, f"[fixed] {name}", str(exc)) from None
+
+    has_random = any(isinstance(a, RandomAxis) for a in axes)
+    samples = sweep.get("samples", 1 if not has_random else None)
+    if has_random and samples is None:
+        raise SpecError(source, "[sweep] samples", "random parameters need the number of draws")
+    if not has_random and "samples" in sweep:
+        raise SpecError(source, "[sweep] samples", "no parameter is drawn at random "
+                        "(distribution = ...)")
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        raise SpecError(source, "[sweep] samples", f"expected an integer >= 1, got {samples!r}")
+    seed = sweep.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise SpecError(source, "[sweep] seed", f"expected an integer >= 0, got {seed!r}")
+
+    known = metric_names()
+    wanted = sweep.get("metrics", list(DEFAULT_METRICS))
+    if not isinstance(wanted, list) or not wanted:
+        raise SpecError(source, "[sweep] metrics", f"expected a non-empty list of names, got "
+                        f"{wanted!r}")
+    columns: list[str] = []
+    expanded = {c: c for cols in known.values() for c in cols}
+    for m in wanted:
+        if m in known:
+            cols: tuple[str, ...] = known[m]
+        elif isinstance(m, str) and m in expanded:
+            cols = (m,)
+        else:
+            raise SpecError(source, "[sweep] metrics", f"unknown metric {m!r}; expected names "
+                            f"from RunMetrics: {sorted(known)} (or one column such as 'E6')")
+        columns += [c for c in cols if c not in columns]
+
+    fmt = sweep.get("format", "parquet")
+    if fmt not in TABLE_FORMATS:
+        raise SpecError(source, "[sweep] format", f"expected one of {list(TABLE_FORMATS)}, got "
+                        f"{fmt!r}")
+    paths: dict[str, Path | None] = {}
+    for k in ("out", "params"):
+        v = sweep.get(k)
+        if v is not None and not isinstance(v, str):
+            raise SpecError(source, f"[sweep] {k}", f"expected a path string, got {v!r}")
+        paths[k] = None if v is None else (base / v)
+    name = sweep.get("name", default_name)
+    if not isinstance(name, str) or not name:
+        raise SpecError(source, "[sweep] name", f"expected a non-empty string, got {name!r}")
+
+    raw_plots = data.get("plot", [])
+    plot_list = raw_plots if isinstance(raw_plots, list) else [raw_plots]
+    varied = tuple(a.name for a in axes)
+    plots = tuple(_parse_plot(source, "[plot]" if len(plot_list) == 1 else f"[[plot]] {i + 1}",
+                              t, varied, known) for i, t in enumerate(plot_list))
+    for i, p in enumerate(plots):
+        n_panels = math.prod(len(a.values) for a in axes if isinstance(a, GridAxis)
+                             and a.name not in (p.x, p.y))
+        if n_panels > MAX_PANELS:
+            raise SpecError(source, "[plot]" if len(plots) == 1 else f"[[plot]] {i + 1}",
+                            f"{n_panels} panels (one per combination of the grid parameters "
+                            f"not on x/y); at most {MAX_PANELS}: put another parameter on y "
+                            f"or shrink the grid")
+        if p.metric not in columns and p.metric not in ("wall_s", "sim_wall_s"):
+            columns.append(p.metric)
+    return SweepSpec(source=source, name=name, axes=tuple(axes),
+                     fixed=tuple(sorted(fixed.items())), samples=int(samples), seed=int(seed),
+                     metrics=tuple(columns), plots=plots, table_format=fmt, out=paths["out"],
+                     params_file=paths["params"], text=text)
