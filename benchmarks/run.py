@@ -6,7 +6,7 @@ import importlib
 import time
 
 #: Benchmark modules, in the order they run; each exposes ``run(quick: bool) -> dict``.
-MODULES = ("bench_dynamics", "bench_identification", "bench_simulation")
+MODULES = ("bench_dynamics", "bench_identification", "bench_simulation", "bench_sweep")
 
 
 def run_all(quick: bool = False, only: tuple[str, ...] | None = None) -> dict[str, dict]:

@@ -134,3 +134,19 @@ def test_load_rejects_other_files(tmp_path):
         SimulationResult.load(p)
     with pytest.raises(InputError, match="missing.npz"):
         SimulationResult.load(tmp_path / "missing.npz")
+
+
+def test_plant_model_mismatch(robot):
+    """A heavier plant than the model changes the forces; another geometry is refused."""
+    heavier = Robot.from_params(dataclasses.replace(robot.params, inertia=dataclasses.replace(
+        robot.params.inertia, platform_mass=1.2 * robot.params.inertia.platform_mass)))
+    s = SimulationSettings(controller="force-pi", duration=0.5)
+    same = simulate(robot, s)
+    off = simulate(robot, s, plant_robot=heavier)
+    # The theory is the model's, the measured forces carry the extra 6.5 kg of platform.
+    assert np.array_equal(off.forces_theory, same.forces_theory)
+    assert np.sum(off.forces_actual[-1]) > np.sum(same.forces_actual[-1]) + 40.0
+    moved = Robot.from_params(dataclasses.replace(robot.params, geometry=dataclasses.replace(
+        robot.params.geometry, rail_radius=0.36)))
+    with pytest.raises(InputError, match="same geometry"):
+        simulate(robot, s, plant_robot=moved)

@@ -507,6 +507,21 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print results.json to stdout")
 
 
+# --------------------------------------------------------------------------- sweep
+@command("sweep", "robustness sweep on dask.distributed: one closed-loop run per SPEC point")
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import handle
+
+    return handle(args)
+
+
+@arguments("sweep")
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    from .sweep import add_arguments
+
+    add_arguments(p)
+
+
 # --------------------------------------------------------------------------- bench
 def _import_benchmarks():
     from pathlib import Path

@@ -286,7 +286,8 @@ Feedback = Callable[[np.ndarray], float]
 
 
 def simulate(robot: Robot, settings: SimulationSettings | None = None,
-             branch6_model: Feedback | None = None, progress: bool = False) -> SimulationResult:
+             branch6_model: Feedback | None = None, progress: bool = False, *,
+             plant_robot: Robot | None = None) -> SimulationResult:
     """Run one closed-loop scenario.
 
     Args:
@@ -296,6 +297,10 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             (e.g. a fitted T–S model's ``predict``); ``None`` fits the default T–S model on the
             reference trajectory's theoretical forces.
         progress: Show a progress bar on a terminal (quiet when stderr is not a TTY).
+        plant_robot: The robot the plant is built from, when it differs from the model the
+            controllers use (a model error: same geometry, other masses or motor data);
+            ``None`` means ``robot``. Theory, feed-forward, T–S and Smith models, preload and
+            the servo check always use ``robot``.
 
     Returns:
         The recorded result.
@@ -357,7 +362,11 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                              "predict method")
 
     # Plant with the reflected rotor inertia on the slider joints.
-    pm = PinocchioModel(robot, slider_armature=motor.reflected_inertia)
+    plant = robot if plant_robot is None else plant_robot
+    if plant.params.geometry != p.geometry:
+        raise InputError("plant_robot must have the same geometry as robot (only masses and "
+                         "motor data may differ): the trajectory and sliders are the model's")
+    pm = PinocchioModel(plant, slider_armature=plant.params.motor.reflected_inertia)
     model, data = pm.model, pm.data
     cms, cds = pm.constraint_models, pm.constraint_datas
     prox = pin.ProximalSettings(pm.settings.accuracy, pm.settings.mu, pm.settings.max_iter)
@@ -368,15 +377,15 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     sq = np.array([model.joints[int(model.getJointId(f"slider_{i}"))].idx_q
                    for i in range(1, 7)])
     base_armature = model.armature.copy()
-    m_rot = motor.reflected_inertia
+    m_rot = plant.params.motor.reflected_inertia
     fpa = motor.force_per_amp
 
     q0, v0, _ = pm.full_state(pose_d[:1])
     q, v = q0[0].copy(), v0[0].copy()
     F0 = F_theory[0].copy()  # at rest, so the static min-norm solution
 
-    act = ActuatorBank(motor, gains, dt)
-    act.preload(F0, motor, gains)
+    act = ActuatorBank(plant.params.motor, gains, dt)
+    act.preload(F0, plant.params.motor, gains)
     arm = base_armature.copy()
     arm[sv] += act.armature  # the implicit servo terms: constant for a fixed step
     model.armature = arm
