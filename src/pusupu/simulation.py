@@ -378,7 +378,11 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                    for i in range(1, 7)])
     base_armature = model.armature.copy()
     m_rot = plant.params.motor.reflected_inertia
+    m_rot_dt = m_rot / dt
     fpa = motor.force_per_amp
+    # Every joint of the tree is 1-DoF revolute or prismatic, so integrate(q, dt v) = q + dt v.
+    euclidean = model.nq == model.nv
+    s_ref5 = np.ascontiguousarray(s_ref[:, :5])
 
     q0, v0, _ = pm.full_state(pose_d[:1])
     q, v = q0[0].copy(), v0[0].copy()
@@ -473,19 +477,19 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                 cmd = float(ctl.step(F_theory[k1, 5], fb)) + offset + inertia_now[k1]
             cmd += excite[k1]
             cmd_plant = line.push(cmd) if line is not None else cmd
-            f0 = act.prepare(s_ref[k1, :5], sl[:5], cmd_plant,
+            f0 = act.prepare(s_ref5[k1], sl[:5], cmd_plant,
                              v_ref[k1, :5] if s.speed_feedforward else None)
             tau[sv] = f0 - gain_v * vs
             a = pin.constraintDynamics(model, data, q, v, tau, cms, cds, prox)
             v = v + dt * a
-            q = pin.integrate(model, q, dt * v)
+            q = q + dt * v if euclidean else pin.integrate(model, q, dt * v)
             vs_new = v[sv]
             F_em, currents = act.commit(vs_new)
-            F_screw = F_em - m_rot * (vs_new - vs) / dt
-            if not (np.isfinite(F_screw).all() and np.isfinite(q).all()):
+            F_screw = F_em - m_rot_dt * (vs_new - vs)
+            fmax = float(np.abs(F_screw).max())
+            if not math.isfinite(fmax):
                 raise DivergenceError(f"non-finite state at t = {k1 * dt:.4f} s",
                                       time=k1 * dt, quantity="state")
-            fmax = float(np.abs(F_screw).max())
             if fmax > s.max_force_n:
                 i = int(np.argmax(np.abs(F_screw)))
                 raise DivergenceError(f"slider force of branch {i + 1} reached {fmax:.4g} N "
@@ -498,6 +502,9 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
                                       f"{s.max_current_a:g} A) at t = {k1 * dt:.4f} s",
                                       time=k1 * dt, quantity=f"current[{i + 1}]")
             if k1 % every == 0:
+                if not np.isfinite(q).all():
+                    raise DivergenceError(f"non-finite state at t = {k1 * dt:.4f} s",
+                                          time=k1 * dt, quantity="state")
                 gap = closure_gap()
                 if gap > s.max_closure_m:
                     raise DivergenceError(f"loop-closure residual reached {gap:.3g} m (bound "
