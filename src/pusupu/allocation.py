@@ -55,8 +55,8 @@ class AllocationResult:
 
 
 def _bounds(bound: float | tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    if np.isscalar(bound):
-        b = float(bound)  # type: ignore[arg-type]
+    if not isinstance(bound, tuple):
+        b = float(bound)
         if not b > 0:
             raise InputError(f"force bound must be > 0 N, got {b}")
         return np.full(6, -b), np.full(6, b)

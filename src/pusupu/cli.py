@@ -6,6 +6,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -60,7 +61,7 @@ def _info(args: argparse.Namespace) -> int:
     rep = robot.workspace_report(home)
     mot = robot.motion(home)
     trajs = [reference_trajectory(robot), validation_trajectory(robot)]
-    data = {
+    data: dict[str, Any] = {
         "parameters": {
             "source": p.source,
             "geometry": p.geometry.__dict__,
@@ -229,7 +230,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from .errors import DivergenceError
     from .metrics import run_metrics
     from .robot import load_robot
-    from .simulation import simulate
+    from .simulation import SimulationResult, simulate
 
     robot = load_robot(args.params)
     settings = _settings(args)
@@ -237,7 +238,7 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         res = simulate(robot, settings, progress=not args.no_progress)
     except DivergenceError as exc:
-        if out is not None and exc.partial is not None:
+        if out is not None and isinstance(exc.partial, SimulationResult):
             path = exc.partial.save(out / f"{settings.controller}_partial.npz")
             print(f"partial result saved to {path}", file=sys.stderr)
         raise
@@ -291,7 +292,7 @@ def _compare(args: argparse.Namespace) -> int:
     runs = {c: simulate(robot, _settings(args, controller=c), progress=not args.no_progress)
             for c in ("fuzzy-pi", "force-pi")}
     cmp = compare(runs["fuzzy-pi"], runs["force-pi"])
-    data = {"table1": cmp.to_dict(),
+    data: dict[str, Any] = {"table1": cmp.to_dict(),
             "runs": {c: run_metrics(r).to_dict() for c, r in runs.items()}}
     if args.out:
         from . import plots
@@ -333,7 +334,7 @@ def _smith(args: argparse.Namespace) -> int:
     study = delay_study(robot, args.controller, args.delay, args.delay_initial, base=base)
     rob = robustness(robot, args.controller, args.delay, base=base)
     check = check_branch6_model(robot, dt=args.dt)
-    data = {"scenarios": study.to_dict(),
+    data: dict[str, Any] = {"scenarios": study.to_dict(),
             "robustness": [{"delay_ratio": p.delay_ratio, "gain_ratio": p.gain_ratio,
                             "stable": p.stable, "E": p.E.tolist(),
                             "peak_internal_force_N": p.peak_internal_force, "error": p.error}
@@ -405,7 +406,8 @@ def _identify(args: argparse.Namespace) -> int:
     for name, d in (("train", train), ("held_out", held)):
         err = models.predict(d.poses) - d.forces
         rows.append((name, np.sqrt(np.mean(err * err, axis=0)), np.abs(err).max(axis=0)))
-    data = {"partitions": list(parts) if parts else "default", "method": args.method,
+    data: dict[str, Any] = {
+            "partitions": list(parts) if parts else "default", "method": args.method,
             "fit_s": fit_s, "rules_stored": int(models.rule_base.n_rules),
             "parameters": int(models.consequents[:, :, 0].size)}
     for name, rmse, mx in rows:

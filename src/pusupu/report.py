@@ -303,7 +303,9 @@ def _write(rep: _Report) -> None:
 
 def _html(md: str, out: Path) -> str:
     """Tiny Markdown-to-HTML for this report: headings, tables, images inlined, links."""
-    lines, body, table = md.splitlines(), [], []
+    lines = md.splitlines()
+    body: list[str] = []
+    table: list[str] = []
 
     def flush_table() -> None:
         if not table:

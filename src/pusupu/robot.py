@@ -191,7 +191,9 @@ class Robot:
 
     def check_workspace(self, pose: np.ndarray) -> kin.WorkspaceReport:
         """Raise :class:`~pusupu.errors.WorkspaceError` naming the first invalid pose."""
-        return kin.check_workspace(self, pose)
+        rep = kin.check_workspace(self, pose)
+        assert rep is not None  # without a precomputed motion it always returns the report
+        return rep
 
     def tree_state(self, pose: np.ndarray, vel: np.ndarray | None = None,
                    acc: np.ndarray | None = None,

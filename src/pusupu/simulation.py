@@ -312,6 +312,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     import pinocchio as pin
 
     from .actuation import ActuatorBank
+    from .controllers.base import Controller
     from .controllers.delay import DelayLine
     from .controllers.force import ForceController, ForceGains, OffsetController
     from .controllers.smith_predictor import SmithPredictor
@@ -352,11 +353,12 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
 
     feedback: Feedback | None = None
     if s.controller == "fuzzy-pi":
-        if branch6_model is None:
+        source: object = branch6_model
+        if source is None:
             from .identification.defaults import default_branch6_model
 
-            branch6_model = default_branch6_model(robot)
-        feedback = getattr(branch6_model, "predict", branch6_model)
+            source = default_branch6_model(robot)
+        feedback = getattr(source, "predict", None) or source  # type: ignore[assignment]
         if not callable(feedback):
             raise InputError("branch6_model must be callable (pose (5,) -> F6 [N]) or have a "
                              "predict method")
@@ -402,6 +404,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     init_int = F0[5] if s.force_entry == "current" else 0.0
     force_ctl = ForceController(fgains, dt, entry=s.force_entry, initial_integral=init_int)
     u0 = F0[5]
+    ctl: Controller
     if s.smith:
         from .controllers.smith_model import branch6_linear_model
 
@@ -476,7 +479,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             else:
                 cmd = float(ctl.step(F_theory[k1, 5], fb)) + offset + inertia_now[k1]
             cmd += excite[k1]
-            cmd_plant = line.push(cmd) if line is not None else cmd
+            cmd_plant = float(line.push(cmd)) if line is not None else cmd
             f0 = act.prepare(s_ref5[k1], sl[:5], cmd_plant,
                              v_ref[k1, :5] if s.speed_feedforward else None)
             tau[sv] = f0 - gain_v * vs

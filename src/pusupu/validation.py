@@ -22,12 +22,13 @@ def as_batch(value: object, width: int, name: str) -> tuple[np.ndarray, bool]:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise InputError(f"{name}: cannot convert to a float array ({exc})") from exc
+    given_shape = arr.shape
     single = arr.ndim == 1
     if single:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != width:
-        shape = np.shape(value)
-        raise InputError(f"{name}: expected shape ({width},) or (N, {width}), got {shape}")
+        raise InputError(f"{name}: expected shape ({width},) or (N, {width}), got "
+                         f"{given_shape}")
     if arr.shape[0] == 0:
         raise InputError(f"{name}: empty batch (0 samples)")
     check_finite(arr, name)

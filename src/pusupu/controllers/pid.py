@@ -55,10 +55,11 @@ class PIGains:
                 f"derivative_filter must be finite and >= 0 [s], got {self.derivative_filter}"
             )
         try:
-            np.broadcast_shapes(self.kp.shape, self.ki.shape, self.kd.shape)
+            np.broadcast_shapes(np.shape(self.kp), np.shape(self.ki), np.shape(self.kd))
         except ValueError as exc:
             raise InputError(
-                f"gain shapes {self.kp.shape}, {self.ki.shape}, {self.kd.shape} do not broadcast"
+                f"gain shapes {np.shape(self.kp)}, {np.shape(self.ki)}, {np.shape(self.kd)} do not "
+                "broadcast"
             ) from exc
 
 
@@ -210,8 +211,9 @@ class PIController(Controller):
         g, s = self.gains, self.settings
         if self._integral is None:
             try:
-                shape = np.broadcast_shapes(error.shape, g.kp.shape, g.ki.shape, g.kd.shape,
-                                            s.output_min.shape, s.output_max.shape)
+                shape = np.broadcast_shapes(error.shape, np.shape(g.kp), np.shape(g.ki),
+                                            np.shape(g.kd), np.shape(s.output_min),
+                                            np.shape(s.output_max))
             except ValueError as exc:
                 raise InputError(f"signal shape {error.shape} does not broadcast with the gain "
                                  "and limit shapes") from exc
@@ -269,7 +271,7 @@ class PIController(Controller):
             Its response to e equals :meth:`step` from reset as long as no limit is active.
         """
         g = self.gains
-        shape = np.broadcast_shapes(g.kp.shape, g.ki.shape, g.kd.shape)
+        shape = np.broadcast_shapes(np.shape(g.kp), np.shape(g.ki), np.shape(g.kd))
         n = channels if channels is not None else int(np.prod(shape, dtype=int))
         kp, ki, kd_b = (np.broadcast_to(v, (n,)) for v in (g.kp, g.ki, self._d_gain))
         share = 0.5 if self.settings.integration == "trapezoidal" else 1.0  # of K_I dt in D
@@ -285,5 +287,5 @@ class PIController(Controller):
             else:
                 blocks.append((np.array([[1.0]]), np.array([[kidt]]), np.array([[1.0]]),
                                np.array([[kp[j] + share * kidt]])))
-        return DiscreteStateSpace(*(block_diag(*(blk[i] for blk in blocks)) for i in range(4)),
-                                  self.dt)
+        a, b, c, d = (block_diag(*(blk[i] for blk in blocks)) for i in range(4))
+        return DiscreteStateSpace(a, b, c, d, self.dt)

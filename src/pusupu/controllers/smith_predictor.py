@@ -300,6 +300,7 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
         a_rows += [u_x] + [u_reg(j - 1) for j in range(2, plant_delay + 1)]
         b_rows += [u_r] + [np.zeros((m, p))] * (plant_delay - 1)
     if n_hist:
+        assert model is not None  # n_hist > 0 only with a model
         a_rows += [model.c @ rows(1)] + [y_reg(j - 1) for j in range(2, n_hist + 1)]
         b_rows += [np.zeros((p, p))] * n_hist
     return DiscreteStateSpace(np.vstack(a_rows), np.vstack(b_rows), y, np.zeros((p, p)),

@@ -175,7 +175,7 @@ class BranchForceModels:
         rb = self.rule_base
         if x.ndim == 1:
             check_pose(x, rb.n_inputs, rb.input_names)
-            return rb.evaluate_one(x, self.consequents)
+            return np.asarray(rb.evaluate_one(x, self.consequents))
         return rb.evaluate(rb.validate(x), self.consequents)
 
     def summary(self) -> str:

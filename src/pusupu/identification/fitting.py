@@ -110,7 +110,7 @@ def fit_consequents(inputs: object, outputs: object,
     scale = np.maximum(1.0, np.maximum(np.abs(lower), np.abs(upper)))
     for j in np.flatnonzero(upper - lower <= CONSTANT_INPUT_RTOL * scale):
         raise IdentificationError(
-            f"output {output_names[j]!r} is constant ({lower[j]:.6g}) over the "
+            f"output {output_names[int(j)]!r} is constant ({lower[j]:.6g}) over the "
             f"{y.shape[0]} samples; a constant force means a dead channel or wrong data, "
             "there is nothing to identify")
 

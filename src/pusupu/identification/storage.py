@@ -57,7 +57,7 @@ def save_models(path: str | os.PathLike, rule_base: RuleBase, consequents: np.nd
             "fit_time_s": fit_time_s}
     out = npz_path(path)
     np.savez(out, meta=np.array(json.dumps(meta)), consequents=consequents,
-             **rule_base.to_arrays())
+             **rule_base.to_arrays())  # type: ignore[arg-type]
     return out
 
 
