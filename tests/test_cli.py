@@ -74,3 +74,37 @@ def test_view_missing_result_is_a_clear_error(capsys, tmp_path):
     """A missing result file gives exit code 2 and names the file."""
     assert main(["view", str(tmp_path / "nope.npz"), "--html", str(tmp_path / "x.html")]) == 2
     assert "nope.npz" in capsys.readouterr().err
+
+
+def test_view_server_prints_url_and_cleans_up_on_sigterm():
+    """`pusupu view` serves on 127.0.0.1, prints the URL, and leaves no server behind."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "pusupu.cli", "view", "--trajectory",
+                             "reference", "--fps", "5"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, line
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
+                                  text=True).stdout.split()
+        assert children, "the meshcat server subprocess should be running"
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+        def alive(pid: str) -> bool:  # a zombie waiting for init to reap it counts as gone
+            try:
+                with open(f"/proc/{pid}/stat") as f:
+                    return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+            except OSError:
+                return False
+
+        deadline = time.time() + 10
+        while time.time() < deadline and any(alive(c) for c in children):
+            time.sleep(0.2)
+        assert not any(alive(c) for c in children)
+    finally:
+        if proc.poll() is None:
+            proc.kill()

@@ -470,7 +470,18 @@ def _view(args: argparse.Namespace) -> int:
         print(f"{info.path}: {info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
               f"{info.duration_s:.2f} s")
         return 0
-    serve(robot, *data, fps=args.fps, time_scale=args.time_scale)
+    import signal
+
+    # A terminating signal (e.g. `timeout`, a service manager) must still close the meshcat
+    # server subprocess: turn it into the Ctrl-C path that serve() cleans up after.
+    def _stop(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, _stop)
+    try:
+        serve(robot, *data, fps=args.fps, time_scale=args.time_scale)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 
