@@ -434,7 +434,6 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
     rec = _Recorder(n_steps // every + 1)
     F_screw = F0.copy()
     currents = F0 / fpa
-    model.armature = arm
     cmd_plant = u0
     tau = np.zeros(model.nv)
 
