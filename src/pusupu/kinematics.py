@@ -198,7 +198,11 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product over the last axis (faster than np.cross for small batched vectors)."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 
 cross = _cross
@@ -435,10 +439,11 @@ def _valid_fast(robot: Robot, motion: PlatformMotion) -> bool:
     if not (np.all(reach > g.min_reach_margin) and np.all(s > g.slider_min)
             and np.all(s < g.slider_max)):
         return False
+    from .linalg import inverse_trace
+
     Js = motion.jacobian * robot.jacobian_scale
     JtJ = np.swapaxes(Js, 1, 2) @ Js
-    with np.errstate(all="ignore"):
-        tr_inv = np.trace(np.linalg.inv(JtJ), axis1=1, axis2=2)
+    tr_inv = inverse_trace(JtJ)  # NaN where JtJ is not positive definite: fails the test
     bound = np.sqrt(np.trace(JtJ, axis1=1, axis2=2) * tr_inv)
     return bool(np.all(bound < g.max_condition))
 

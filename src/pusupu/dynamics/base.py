@@ -97,8 +97,10 @@ def min_norm_solution(G: np.ndarray, rhs: np.ndarray) -> tuple[np.ndarray, np.nd
     GGt = G @ GT
     # Project the sign reference e onto the null space, n = (I - G^T (G G^T)^-1 G) e / |.|,
     # solving for u* and the projection with one factorisation.
+    from ..linalg import solve
+
     ge = G @ INTERNAL_SIGN_REFERENCE
-    y = GT @ np.linalg.solve(GGt, np.stack([rhs, ge], axis=2))
+    y = GT @ solve(GGt, np.stack([rhs, ge], axis=2))
     u = y[:, :, 0]
     pe = INTERNAL_SIGN_REFERENCE - y[:, :, 1]
     n = pe / np.sqrt((pe * pe).sum(axis=1, keepdims=True))
