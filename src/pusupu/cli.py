@@ -523,8 +523,16 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
 # --------------------------------------------------------------------------- sweep
 @command("sweep", "robustness sweep on dask.distributed: one closed-loop run per SPEC point")
 def _sweep(args: argparse.Namespace) -> int:
+    import importlib.util
+
+    from .errors import PusupuError
     from .sweep import handle
 
+    missing = [m for m in ("distributed", "pandas", "pyarrow")
+               if importlib.util.find_spec(m) is None]
+    if missing:
+        raise PusupuError(f"the sweep needs the 'sweep' extra (missing: {', '.join(missing)}): "
+                          "pip install -e '.[sweep]'")
     return handle(args)
 
 
@@ -580,7 +588,9 @@ def _bench_args(p: argparse.ArgumentParser) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(prog="pusupu", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="pusupu", description="Dynamics and force/position hybrid control of the 6PUS-UPU "
+        "redundantly actuated robot. `pusupu reproduce` runs the whole paper reproduction.")
     from . import __version__
 
     parser.add_argument("--version", action="version", version=f"pusupu {__version__}")
