@@ -10,7 +10,7 @@ import pytest
 
 from pusupu.cli import main
 
-SECTIONS = ("1. Trajectory and theoretical forces", "2. T–S fuzzy identification",
+SECTIONS = ("Summary", "1. Trajectory and theoretical forces", "2. T–S fuzzy identification",
             "3. Force/position hybrid control", "4. Delay and Smith predictor", "5. Animation",
             "Wall time per stage")
 

@@ -289,7 +289,8 @@ def _write(rep: _Report) -> None:
             f"{' --quick' if rep.quick else ''}`; every number below was computed by this run. "
             f"Machine: {m['platform']}, {m['cpus']} CPUs, Python {m['python']}, Pinocchio "
             f"{m['pinocchio']}, NumPy {m['numpy']}.\n")
-    parts = [head] + [f"## {t}\n\n{b}\n" for t, b in rep.sections]
+    parts = [head, f"## Summary\n\n{_summary(rep.results)}\n"]
+    parts += [f"## {t}\n\n{b}\n" for t, b in rep.sections]
     total = sum(v for k, v in rep.stage_s.items() if k != "report")
     parts.append(f"## Wall time per stage\n\n| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
                  f"| all stages | {total:.1f} |\n")
@@ -299,6 +300,35 @@ def _write(rep: _Report) -> None:
     md = "\n".join(parts)
     (rep.out / "report.md").write_text(md)
     (rep.out / "index.html").write_text(_html(md, rep.out))
+
+
+def _summary(r: dict) -> str:
+    """Findings at a glance, every number from this run's results."""
+    dyn = max(v["max_rel_force_error"] for v in r["dynamics"].values())
+    t1 = r["controllers"]["table1"]
+    better = sum(1 for x in t1["signed_improvement"] if x > 0)
+    runs = r["controllers"]["runs"]
+    pos = 1e3 * max(m["max_position_error_m"] for m in runs.values())
+    hold, zero = r["delay"]["hold"], r["delay"]["zero"]
+    labels = list(hold)
+    peak = {k: v["peak_internal_force_N"] for k, v in hold.items()}
+    zpeak = [v["peak_internal_force_N"] for v in zero.values()]
+    lines = [
+        f"* Kane's method and the Pinocchio constrained reference agree to {dyn:.1e} (relative) "
+        f"on both trajectories.",
+        f"* T–S identification: held-out RMSE "
+        f"{min(r['identification']['heldout_rmse_N']):.2f}-"
+        f"{max(r['identification']['heldout_rmse_N']):.2f} N per branch.",
+        f"* Table 1: the fuzzy-PI controller is better than the force-feedback PI in {better} of "
+        f"6 branches (paper: all 6). E_T {min(t1['E_T']):.2f}-{max(t1['E_T']):.2f} N, E_P "
+        f"{min(t1['E_P']):.2f}-{max(t1['E_P']):.2f} N (paper: 12.7-24.8 and 41.8-46.5 N).",
+        f"* Slider position error {pos:.2f} mm (paper: below 1.5 mm).",
+        f"* Delay 0.2 s, delay line starting at zero: start-up internal force "
+        f"{zpeak[1]:.0f} N without and {zpeak[2]:.0f} N with the Smith predictor (undelayed "
+        f"{zpeak[0]:.0f} N).",
+        "* Delay line holding the static command: internal-force peak "
+        + ", ".join(f"{peak[k]:.1f} N ({k})" for k in labels) + "."]
+    return "\n".join(lines)
 
 
 def _html(md: str, out: Path) -> str:
