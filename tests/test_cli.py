@@ -76,6 +76,23 @@ def test_view_missing_result_is_a_clear_error(capsys, tmp_path):
     assert "nope.npz" in capsys.readouterr().err
 
 
+def _children(pid: int) -> list[str]:
+    """Process ids whose parent is ``pid`` (from /proc, no procps needed)."""
+    import os
+
+    out = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(entry)
+    return out
+
+
 def test_view_server_prints_url_and_cleans_up_on_sigterm():
     """`pusupu view` serves on 127.0.0.1, prints the URL, and leaves no server behind."""
     import signal
@@ -89,8 +106,7 @@ def test_view_server_prints_url_and_cleans_up_on_sigterm():
     try:
         line = proc.stdout.readline()
         assert "http://127.0.0.1:" in line, line
-        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True,
-                                  text=True).stdout.split()
+        children = _children(proc.pid)
         assert children, "the meshcat server subprocess should be running"
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=20)
