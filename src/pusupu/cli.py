@@ -216,8 +216,8 @@ def _settings(args: argparse.Namespace, **over):
           "duration": args.duration, "trajectory": args.trajectory,
           "force_entry": args.force_entry, "speed_feedforward": args.speed_ff,
           "inertia_feedforward": args.inertia_ff}
-    for k in ("delay", "smith", "delay_initial", "delay_preview"):
-        if hasattr(args, k.replace("-", "_")):
+    for k in ("delay", "smith", "delay_initial", "delay_preview"):  # simulate/smith only
+        if hasattr(args, k):
             kw[k] = getattr(args, k)
     kw.update(over)
     return SimulationSettings(**kw)

@@ -21,6 +21,7 @@ import numpy as np
 
 from .metrics import PAPER_TABLE1, compare, run_metrics
 from .robot import Robot
+from .simulation import SimulationResult
 
 
 @dataclass
@@ -31,6 +32,7 @@ class _Report:
     results: dict = field(default_factory=dict)
     stage_s: dict[str, float] = field(default_factory=dict)
     figures: list[str] = field(default_factory=list)
+    fuzzy_run: SimulationResult | None = None  # the run the animation stage draws
 
     def add(self, title: str, body: str) -> None:
         self.sections.append((title, body))
@@ -218,7 +220,7 @@ def _stage_controllers(rep: _Report, robot: Robot) -> None:
             f"below 1.5 mm. Discussion in docs/results.md.\n\n"
             + "\n".join(f"![{f.stem}]({f.name})" for f in figs))
     rep.add("3. Force/position hybrid control (Figs. 10–12, Table 1)", body)
-    rep._fuzzy_run = runs["fuzzy-pi"]  # type: ignore[attr-defined]
+    rep.fuzzy_run = runs["fuzzy-pi"]
 
 
 def _stage_delay(rep: _Report, robot: Robot) -> None:
@@ -269,7 +271,8 @@ def _stage_delay(rep: _Report, robot: Robot) -> None:
 def _stage_view(rep: _Report, robot: Robot) -> None:
     from .visualization import export_html
 
-    res = rep._fuzzy_run  # type: ignore[attr-defined]
+    res = rep.fuzzy_run
+    assert res is not None, "the controllers stage runs before the animation stage"
     info = export_html(robot, res.t, res.pose_actual, res.forces_actual, res.forces_theory,
                        fps=15.0 if rep.quick else 30.0, path=rep.out / "animation.html")
     rep.results["animation"] = {"file": Path(info.path).name, "size_bytes": info.size_bytes,

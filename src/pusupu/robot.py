@@ -44,6 +44,17 @@ class BodyInertia:
     inertia: np.ndarray
 
 
+def _slender_rod(mass: float, length: float, direction: float) -> BodyInertia:
+    """A uniform slender rod of ``mass`` [kg] and ``length`` [m] starting at the frame origin.
+
+    It runs along local +z (``direction`` 1) or -z (-1): centroid at its middle, m l^2 / 12
+    about the transverse axes, no inertia about its own axis.
+    """
+    i = mass * length * length / 12.0
+    return BodyInertia(mass, np.array([0.0, 0.0, direction * length / 2.0]),
+                       np.diag([i, i, 0.0]))
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """The default (or a user-given) 6PUS-UPU robot.
@@ -111,26 +122,19 @@ class Robot:
     @property
     def link_inertia(self) -> BodyInertia:
         """Link: a slender rod along its local z from the U-joint (0) to the hinge (L)."""
-        m = self.params.inertia.link_mass
-        L = self.params.geometry.link_length
-        i = m * L * L / 12.0
-        return BodyInertia(m, np.array([0.0, 0.0, L / 2.0]), np.diag([i, i, 0.0]))
+        return _slender_rod(self.params.inertia.link_mass, self.params.geometry.link_length, 1.0)
 
     @property
     def middle_upper_inertia(self) -> BodyInertia:
         """Middle branch upper link: a slender rod from A7 along local -z, length l_u."""
-        m = self.params.inertia.middle_upper_mass
-        lu = self.params.geometry.middle_upper_length
-        i = m * lu * lu / 12.0
-        return BodyInertia(m, np.array([0.0, 0.0, -lu / 2.0]), np.diag([i, i, 0.0]))
+        return _slender_rod(self.params.inertia.middle_upper_mass,
+                            self.params.geometry.middle_upper_length, -1.0)
 
     @property
     def middle_lower_inertia(self) -> BodyInertia:
         """Middle branch lower link: a slender rod from B7 along local +z, length l_d."""
-        m = self.params.inertia.middle_lower_mass
-        ld = self.params.geometry.middle_lower_length
-        i = m * ld * ld / 12.0
-        return BodyInertia(m, np.array([0.0, 0.0, ld / 2.0]), np.diag([i, i, 0.0]))
+        return _slender_rod(self.params.inertia.middle_lower_mass,
+                            self.params.geometry.middle_lower_length, 1.0)
 
     @property
     def total_mass(self) -> float:

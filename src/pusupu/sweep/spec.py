@@ -357,6 +357,17 @@ def _number(source: str, key: str, table: dict, name: str, info: ParameterInfo) 
         raise SpecError(source, key, f"{name}: {exc}") from None
 
 
+def _coerce_all(source: str, key: str, info: ParameterInfo, raw: list) -> list:
+    """Every grid value checked and converted by the parameter's rule; errors name the key."""
+    values = []
+    for v in raw:
+        try:
+            values.append(info.coerce(v))
+        except ValueError as exc:
+            raise SpecError(source, key, f"value {v!r}: {exc}") from None
+    return values
+
+
 def _bound(source: str, key: str, table: dict, name: str, default: float) -> float:
     v = table.get(name, default)
     if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v):
@@ -387,12 +398,7 @@ def _parse_axis(source: str, name: str, table: Any, info: ParameterInfo,
             raise SpecError(source, key, f"values: expected a list, got {raw!r}")
         if not raw:
             raise SpecError(source, key, "empty grid")
-        values = []
-        for v in raw:
-            try:
-                values.append(info.coerce(v))
-            except ValueError as exc:
-                raise SpecError(source, key, f"value {v!r}: {exc}") from None
+        values = _coerce_all(source, key, info, raw)
     elif {"start", "stop", "num"} & set(table):
         missing = [k for k in ("start", "stop", "num") if k not in table]
         if missing:
@@ -417,12 +423,7 @@ def _parse_axis(source: str, name: str, table: Any, info: ParameterInfo,
         # 0.15000000000000002): table values and keys read as the user wrote them.
         raw = [float(f"{start + i * step:.12g}") for i in range(num - 1)] + [stop] \
             if num > 1 else [start]
-        values = []
-        for v in raw:
-            try:
-                values.append(info.coerce(v))
-            except ValueError as exc:
-                raise SpecError(source, key, f"value {v!r}: {exc}") from None
+        values = _coerce_all(source, key, info, raw)
     else:
         raise SpecError(source, key, "empty grid: give values = [...], start/stop/num, or a "
                         "distribution")
