@@ -341,12 +341,15 @@ def test_importing_the_package_does_not_import_dask():
     assert out == "[]"
 
 
-#: Six 1 s force-PI runs: long enough to interrupt with some points stored and some not.
+#: Six 30 s force-PI runs (about 0.5 s each in the compiled core on an idle machine): long
+#: enough that the interrupt lands with some points stored and some not, also when the
+#: machine is loaded and the test sees the first point late (1 s runs took 15 ms each, and
+#: under load all six were often stored before the interrupt arrived).
 INTERRUPT_SPEC = """
 [sweep]
 controller = "force-pi"
 [fixed]
-duration = 1.0
+duration = 30.0
 [parameters.force_ki]
 start = 0.8
 stop = 1.3
