@@ -263,21 +263,47 @@ def summarise(name: str, wall_s: float | None) -> dict:
     return summary
 
 
+def _mutmut_run(work: Path, jobs: int, mutants: list[str]) -> int:
+    """``mutmut run`` in ``work`` (only ``mutants`` if given: mutmut re-tests named ones)."""
+    # Tests that start `python -m pusupu.cli` import the mutated copy too.
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1", PYTHONPATH=str(work / "mutants-src"))
+    mutmut = Path(sys.executable).with_name("mutmut")
+    return subprocess.call([str(mutmut), "run", "--max-children", str(jobs), *mutants],
+                           cwd=work, env=env)
+
+
+def rerun(name: str, jobs: int, mutants: list[str]) -> int:
+    """Re-test ``mutants`` of group ``name`` (default: its survivors) after new tests."""
+    work = prepare(name, fresh=False)
+    if not mutants:
+        found = outcomes(name)
+        listed = equivalent()
+        mutants = sorted(m for m, s in found.items() if s == "survived" and m not in listed)
+    if not mutants:
+        print(f"[{name}] no survivors to re-test")
+        return 0
+    code = _mutmut_run(work, jobs, mutants)
+    if code != 0:
+        print(f"[{name}] mutmut exited with {code}", file=sys.stderr)
+        return code
+    summary = summarise(name, None)
+    return 0 if not summary["unexplained_survivors"] else 1
+
+
 def run(names: list[str], fresh: bool, jobs: int, report_only: bool) -> int:
-    """Run (or only report) the groups; write build/mutation/GROUP/summary.json."""
+    """Run (or only report) the groups; write build/mutation/GROUP/summary.json.
+
+    A run resumes: mutants with a verdict keep it (``rerun`` re-tests survivors); the wall
+    time in the summary is that of the last call.
+    """
     results = []
     for name in names:
         work = WORK / name
         wall = None
         if not report_only:
             work = prepare(name, fresh)
-            # Tests that start `python -m pusupu.cli` import the mutated copy too.
-            env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1",
-                       PYTHONPATH=str(work / "mutants-src"))
-            mutmut = Path(sys.executable).with_name("mutmut")
             t0 = time.perf_counter()
-            code = subprocess.call([str(mutmut), "run", "--max-children", str(jobs)], cwd=work,
-                                   env=env)
+            code = _mutmut_run(work, jobs, [])
             wall = time.perf_counter() - t0
             if code != 0:
                 print(f"[{name}] mutmut exited with {code}", file=sys.stderr)
@@ -321,7 +347,14 @@ def main(argv: list[str] | None = None) -> int:
     r.add_argument("--report", action="store_true", help="only print the last runs' scores")
     r.add_argument("--show", action="store_true",
                    help="print the diff of each unexplained survivor of the last runs")
+    rr = sub.add_parser("rerun", help="re-test a group's survivors (or the named mutants)")
+    rr.add_argument("group", choices=list(GROUPS))
+    rr.add_argument("mutants", nargs="*", metavar="MUTANT",
+                    help="mutant names (default: the group's unexplained survivors)")
+    rr.add_argument("--jobs", type=int, default=1, help="mutants tested at once (default 1)")
     args = parser.parse_args(argv)
+    if args.command == "rerun":
+        return rerun(args.group, args.jobs, list(args.mutants))
     if args.command == "requirements":
         print("\n".join(requirements()))
         return 0

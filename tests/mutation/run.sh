@@ -7,6 +7,8 @@
 #                                                            # (default: all)
 #   tests/mutation/run.sh --report [GROUP ...]               # the scores of the last runs
 #   tests/mutation/run.sh --show [GROUP ...]                 # diffs of unexplained survivors
+#   tests/mutation/run.sh --rerun GROUP [MUTANT ...] [--jobs N]
+#                                   # re-test the group's survivors (or the named mutants)
 #
 # mutmut imports the mutated copy of src/ it writes under build/mutation/GROUP/mutants/. The
 # development venv cannot do that: its editable install (scikit-build-core's redirect finder)
@@ -36,4 +38,8 @@ if [ -z "$so" ] || [ -n "$(find src/core -newer "$so" -type f | head -n 1)" ]; t
     cp build/mutation-core/_core.*.so src/pusupu/
 fi
 
+if [ "${1:-}" = "--rerun" ]; then
+    shift
+    exec nice -n 19 "$PY" tests/mutation/mutation.py rerun "$@"
+fi
 exec nice -n 19 "$PY" tests/mutation/mutation.py run "$@"
