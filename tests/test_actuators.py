@@ -53,6 +53,21 @@ def test_zoh_block_matches_rk45(dt):
                                    atol=ZOH_VS_RK45_TOL * scale, rtol=0)
 
 
+def test_zoh_blocks_are_read_only_also_from_the_cache():
+    """phi, gamma, psi and lam of a block refuse writes, the cached block of an actuator too.
+
+    The actuator caches one block per step size and every later step reads it: a write into
+    one of its matrices would change every later step silently.
+    """
+    act = PMSMActuator(MOTOR, GAINS, n=2)
+    for blk in (zoh_block(MOTOR, GAINS, 1e-3), act.block(1e-3), act.block(1e-3)):
+        for name in ("phi", "gamma", "psi", "lam"):
+            arr = getattr(blk, name)
+            assert not arr.flags.writeable, name
+            with pytest.raises(ValueError, match="read-only"):
+                arr[0, 0] = 1.0
+
+
 def _winding_rhs(i_ref: float, w: float):
     """The current PI, inverter and q-axis winding written from the paper's Table 2 symbols.
 

@@ -153,10 +153,13 @@ def zoh_block(motor: MotorParams, controller: ControllerParams, dt: float) -> ZO
     big[:n, 2 * n:] = b
     big[n:2 * n, :n] = np.eye(n)  # q' = x, so q(dt) = integral of x over the step
     e = scipy.linalg.expm(big * h)
-    for arr in (e[:n, :n], e[:n, 2 * n:], e[n:2 * n, :n], e[n:2 * n, 2 * n:]):
+    # Read-only: the blocks are cached and shared (PMSMActuator.block). The flag is set on the
+    # arrays stored, not on fresh views of ``e`` (those would leave the stored ones writable).
+    phi, gamma = e[:n, :n], e[:n, 2 * n:]
+    psi, lam = e[n:2 * n, :n] / h, e[n:2 * n, 2 * n:] / h
+    for arr in (phi, gamma, psi, lam):
         arr.setflags(write=False)
-    return ZOHBlock(dt=h, phi=e[:n, :n], gamma=e[:n, 2 * n:],
-                    psi=e[n:2 * n, :n] / h, lam=e[n:2 * n, 2 * n:] / h)
+    return ZOHBlock(dt=h, phi=phi, gamma=gamma, psi=psi, lam=lam)
 
 
 def screw_force(f_em: np.ndarray | float, slider_acceleration: np.ndarray | float,
