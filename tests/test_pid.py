@@ -86,6 +86,17 @@ def test_from_time_constant_gives_parallel_gains():
         PIController.from_time_constant(1.0, 0.0, DT)
 
 
+def test_from_time_constant_defaults_to_pi_and_keeps_its_settings():
+    """Without td the ideal form is a PI (K_D = 0, no derivative filter); the settings given
+    are the controller's (a 0.5 limit clips a 2.0 command)."""
+    pi = PIController.from_time_constant(2.0, 0.5, DT)
+    assert float(pi.gains.kd) == 0.0 and pi.gains.derivative_filter == 0.0
+    limited = PIController.from_time_constant(2.0, 0.5, DT,
+                                              settings=PISettings(output_max=0.5))
+    assert limited.settings.output_max == 0.5
+    assert float(limited.step(1.0, 0.0)) == 0.5  # unclipped: K e + K / T_i dt e = 2.004
+
+
 def test_output_is_clipped_to_limits():
     """Commands never leave [output_min, output_max]."""
     rng = np.random.default_rng(3)
