@@ -46,6 +46,34 @@ def test_a_constant_input_gets_zero_slope_and_the_rest_still_fits():
     np.testing.assert_allclose(model.predict(x), y, rtol=EXACT)
 
 
+def test_a_constant_input_whose_float_mean_is_off_by_an_ulp_still_gets_zero_slope():
+    """Constants whose float mean is not the constant (0.1 over 7 samples, 0.3 over 31) get slope 0.
+
+    The centred column is then an ulp, not zero; scaling it by its std (an ulp too) made a
+    unit column and a slope of round-off over an ulp (64 per unit for 0.1 over 7 samples)
+    with a compensating intercept. Expected: y = 1 + 2 x0 - 4 x2 exactly, slope 0 on x1, and
+    moving x1 away from its training value leaves the prediction unchanged.
+    """
+    for value, n in ((0.1, 7), (0.3, 31), (0.7, 100)):
+        rng = np.random.default_rng(0)
+        x = np.column_stack([rng.normal(size=n), np.full(n, value), rng.normal(size=n)])
+        assert x[:, 1].mean() != value  # the case of the bug: an inexact float mean
+        y = (1.0 + 2.0 * x[:, 0] - 4.0 * x[:, 2])[:, None]
+        model = AffineModel.fit(x, y)
+        np.testing.assert_allclose(model.slopes[:, 0], [2.0, 0.0, -4.0], atol=EXACT)
+        np.testing.assert_allclose(model.intercept, [1.0], atol=EXACT)
+        moved = x[:5].copy()
+        moved[:, 1] = 5.0
+        np.testing.assert_allclose(model.predict(moved), y[:5], atol=EXACT)
+
+
+def test_too_few_samples_names_the_sample_count_not_the_input_count():
+    """Three inputs and two samples: 'needs at least 4 samples, got 2' (N, not n = 3)."""
+    with pytest.raises(IdentificationError,
+                       match="^an affine fit of 3 inputs needs at least 4 samples, got 2$"):
+        AffineModel.fit(np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 3.0]]), np.ones((2, 1)))
+
+
 def test_bad_inputs_and_outputs_are_named():
     """Wrong shapes, counts and column numbers are InputErrors naming inputs or outputs."""
     x, y = np.zeros((5, 2)), np.zeros((5, 1))

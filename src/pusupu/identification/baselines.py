@@ -47,11 +47,15 @@ class AffineModel:
         if x.shape[0] < n + 1:
             raise IdentificationError(f"an affine fit of {n} inputs needs at least {n + 1} "
                                       f"samples, got {x.shape[0]}")
+        # A constant input gets slope 0 and stays out of the solve: its float mean can miss
+        # the value by an ulp, and scaling that centred column by its std (an ulp too) would
+        # make a unit-size column of it and a slope of round-off over an ulp.
+        varies = (x != x[0]).any(axis=0)
         x_mean, y_mean = x.mean(axis=0), y.mean(axis=0)
-        scale = x.std(axis=0)
-        scale[scale == 0] = 1.0  # a constant input: its centred column is zero, slope 0
-        w_scaled = np.linalg.lstsq((x - x_mean) / scale, y - y_mean, rcond=None)[0]
-        slopes = w_scaled / scale[:, None]
+        xv = x[:, varies] - x_mean[varies]
+        scale = xv.std(axis=0)
+        slopes = np.zeros((n, y.shape[1]))
+        slopes[varies] = np.linalg.lstsq(xv / scale, y - y_mean, rcond=None)[0] / scale[:, None]
         return cls(intercept=y_mean - x_mean @ slopes, slopes=slopes, n_samples=x.shape[0])
 
     def predict(self, inputs: object) -> np.ndarray:
