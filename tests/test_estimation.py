@@ -85,6 +85,19 @@ def test_recursive_rls_memory_cap_is_exactly_the_covariance_size(monkeypatch):
         rls_recursive(x, y, 1e3)
 
 
+def test_recursive_rls_refusal_gives_the_covariance_size_in_gib_and_the_alternative():
+    """P = 2**15 parameters: the P x P float64 covariance is 8 * 2**30 bytes = 8.0 GiB.
+
+    The refusal (over the 256 MiB cap, before any allocation) states that size by hand and
+    names the form that gives the same parameters.
+    """
+    x = sp.csr_matrix((1, 2**15))
+    with pytest.raises(IdentificationError, match=(
+            r"^recursive RLS needs a dense 32768 x 32768 covariance \(8\.0 GiB\); "
+            r"use rls_form='information', which gives the same parameters exactly$")):
+        rls_recursive(x, np.zeros(1), 1e3)
+
+
 def test_recursive_rls_with_a_prior_starts_from_it():
     """With P0, recursive RLS equals P0 + (X^T X + I/alpha)^-1 X^T (Y - X P0)."""
     x, y, p0 = _problem(25, 6, 2, seed=11)
