@@ -8,6 +8,8 @@ nothing.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -72,6 +74,42 @@ def test_bank_at_rest_holds_its_forces_and_from_matrices_starts_there(params):
     assert bank.dt == 1e-3
     np.testing.assert_array_equal(bank.velocity_gain, m.velocity_gain)
     np.testing.assert_array_equal(bank.armature, 1e-3 * m.velocity_gain)
+
+
+def test_bank_at_rest_with_a_speed_gain_other_than_one(params):
+    """With K_v = 2.5 A s/rad, T_v = 5 s the speed integrals are i T_v / K_v = 2 i [rad].
+
+    The shipped K_v is 1, where dividing and multiplying by it agree. The speed PI's integral
+    must supply the current reference at rest (K_v x / T_v = i), so a step at rest, at the
+    reference, holds the forces.
+    """
+    motor, ctl = params
+    ctl = dataclasses.replace(ctl, speed_kv=2.5, speed_tv=5.0)
+    forces = np.array([150.0, -160.0, 170.0, 180.0, 190.0, 200.0])  # [N]
+    st = BankState.at_rest(forces, motor, ctl)
+    i = forces / motor.force_per_amp
+    np.testing.assert_allclose(st.speed_integral, 2.0 * i[:5], rtol=HAND)
+    bank = ActuatorBank.from_matrices(BankMatrices.from_params(motor, ctl, 1e-3), st)
+    s = np.zeros(5)
+    np.testing.assert_allclose(bank.prepare(s, s, forces[5]), forces, rtol=REST)
+    f_em, _ = bank.commit(np.zeros(6))
+    np.testing.assert_allclose(f_em, forces, rtol=REST)
+
+
+def test_bank_at_rest_from_single_precision_forces_is_double(params):
+    """float32 forces [N] are converted before the division: the state is float64 throughout.
+
+    A float32 division would round the currents to ~6e-8 relative; the rest state must be the
+    one of the same forces in double precision (to a few ulp).
+    """
+    motor, ctl = params
+    forces = np.array([150.1, 160.2, 170.3, 180.4, 190.5, 200.6], dtype=np.float32)  # [N]
+    st = BankState.at_rest(forces, motor, ctl)
+    i = forces.astype(np.float64) / motor.force_per_amp
+    assert st.electrical.dtype == np.float64 and st.speed_integral.dtype == np.float64
+    np.testing.assert_allclose(st.electrical[:, 2], i, rtol=1e-15)
+    np.testing.assert_allclose(st.speed_integral, i[:5] * ctl.speed_tv / ctl.speed_kv,
+                               rtol=1e-15)
 
 
 def test_bank_matrices_by_hand(params):
