@@ -113,3 +113,24 @@ def test_decomposition_table_rows_by_hand():
     assert lines[8] == (f"| internal force, mean abs(n^T e) | {2 * math.sqrt(6):.3f} | | | "
                         f"{4 * math.sqrt(6):.3f} | | |")
     assert len(lines) == 9
+
+
+def test_error_parts_of_unsigned_integer_forces_is_the_signed_difference():
+    """Forces given as unsigned integers [N] split as floats: 1 - 3 is -2 N, not 65534 N.
+
+    The inputs are converted to float before the subtraction; uint16 arithmetic would wrap.
+    """
+    actual = np.array([[1, 2, 3, 4, 5, 6]], dtype=np.uint16)
+    theory = np.array([[3, 2, 3, 4, 5, 6]], dtype=np.uint16)
+    parts = error_parts(actual, theory, N[None, :])
+    assert parts.error.dtype == np.float64
+    np.testing.assert_array_equal(parts.error, [[-2.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+    # n^T e = -2 * (-1 / sqrt 6) = 2 / sqrt 6 [N]
+    np.testing.assert_allclose(parts.internal_force, [2.0 / math.sqrt(6.0)], rtol=HAND)
+
+
+def test_parity_fit_of_integer_errors_is_a_float_column():
+    """An E column of integers [N] is stored and written to JSON as floats (5.0, not 5)."""
+    fit = parity_fit([5, 3, 5, 3, 5, 3])
+    assert fit.E.dtype == np.float64
+    assert all(type(v) is float for v in fit.to_dict()["E"])

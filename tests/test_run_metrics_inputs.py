@@ -54,3 +54,20 @@ def test_the_split_refuses_anything_but_three_m_by_6_arrays():
                  (a, np.zeros((3, 6)), a)):
         with pytest.raises(InputError, match=r"^error_parts: expected three \(M, 6\) arrays"):
             error_parts(*args)
+
+
+def test_a_missing_sample_is_refused_as_non_finite_with_the_signals_name():
+    """A None entry (JSON null, read as an object array) counts as NaN in every signal.
+
+    It is refused as an InputError naming the signal and the sample, not a TypeError of
+    ``np.isfinite`` on objects.
+    """
+    forces = np.array(_result().forces_actual, dtype=object)
+    forces[1, 3] = None
+    with pytest.raises(InputError, match=r"^run_metrics: forces_actual: non-finite value nan "
+                                         r"at sample 1, column 3$"):
+        run_metrics(_result(forces_actual=forces))
+    closure = np.array([0.0, None], dtype=object)
+    with pytest.raises(InputError, match=r"^run_metrics: closure_residual: non-finite value "
+                                         r"nan at sample 1, column 0$"):
+        run_metrics(_result(closure_residual=closure))
