@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import numpy as np
 import pytest
@@ -92,6 +93,16 @@ def test_unknown_benchmark_is_an_error(capsys):
         run_all(only=("x",))
     with pytest.raises(InputError):
         run_all(only=())
+
+
+def test_bench_without_the_sweep_extra_reports_it_unavailable(capsys, monkeypatch):
+    """`bench --only sweep` without dask.distributed reports sweep_available = 0, exit 0.
+
+    A plain install has no sweep extra; the benchmark raised ModuleNotFoundError mid-timing.
+    """
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    assert main(["bench", "--quick", "--only", "sweep", "--json"]) == 0
+    assert loads(capsys.readouterr().out) == {"sweep_available": 0.0, "quick": True}
 
 
 #: Every command with --json (short variants; reproduce and sweep are in their own files).

@@ -17,6 +17,9 @@ bit-identical, and equal to the in-process runs to ``SERIAL_RTOL``.
   [-]; besides the overhead it includes the worker's single-threaded BLAS (Dask's nanny sets
   OMP/OPENBLAS_NUM_THREADS=1), which is why a point can be slower on a worker than in-process.
 
+Without the ``sweep`` extra (dask.distributed) only ``sweep_available = 0`` is reported, as
+the MuJoCo benchmark does without MuJoCo: a plain ``pip install pusupu`` runs ``pusupu bench``.
+
 Run ``pusupu bench --only sweep [--quick]``; :func:`run` returns the numbers.
 """
 
@@ -95,7 +98,11 @@ def _timed(point) -> float:
 
 
 def run(quick: bool = False) -> dict:
-    """All sweep numbers, with stable keys."""
+    """All sweep numbers, with stable keys; only ``sweep_available = 0`` without Dask."""
+    try:
+        import distributed  # noqa: F401  (the sweep extra)
+    except ImportError:
+        return {"sweep_available": 0.0}
     n = 8 if quick else 16
     points = bench_points(n)
     for p in {p.settings.controller: p for p in points}.values():
@@ -115,6 +122,7 @@ def run(quick: bool = False) -> dict:
     point_s = float(np.mean(t_serial))
     overhead = wall1 / n - worker_s
     return {
+        "sweep_available": 1.0,
         "sweep_points": n,
         "sweep_point_duration_s": DURATION,
         "sweep_point_s": point_s,
