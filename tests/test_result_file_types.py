@@ -68,3 +68,25 @@ def test_a_divergence_reads_as_its_kind():
     """The engine-internal Divergence signal prints as its kind and keeps its fields."""
     d = Divergence(0.5, "force", 1200.0, 2, "")
     assert str(d) == "force" and (d.time, d.kind, d.value, d.branch) == (0.5, "force", 1200.0, 2)
+
+
+def test_the_suffix_is_forced_to_lower_case_npz_and_the_metadata_is_one_line(tmp_path):
+    """A result is always saved as NAME.npz, with its metadata on one line.
+
+    save("run.NPZ") writes run.npz (the name load and the viewer expect); the metadata entry is
+    one line of compact JSON, not an indented block.
+    """
+    path = _result(2).save(tmp_path / "run.NPZ")
+    assert path.name == "run.npz" and path.is_file()
+    with np.load(path) as z:
+        text = str(z["meta"])
+    assert "\n" not in text and json.loads(text)["format"] == "pusupu.SimulationResult/1"
+
+
+def test_a_scalar_time_field_is_named_not_indexed(tmp_path):
+    """A file whose t is a 0-d array is refused naming 't' and its shape (), not an IndexError."""
+    path = _result(3).save(tmp_path / "r.npz")
+    out = _resave(path, tmp_path / "t0.npz", t=np.array(0.0))
+    with pytest.raises(InputError, match=r"t0\.npz: field 't': expected shape \('M',\) with "
+                                         r"M = len\(t\), got \(\) \(t has shape \(\)\)$"):
+        SimulationResult.load(out)
