@@ -12,10 +12,11 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import attributed_to_caller
 
 from pusupu.identification import ExtrapolationWarning, TSFuzzyModel, UncoveredInputWarning
 from pusupu.identification.rule_tables import RuleTables
-from pusupu.simulation import SimulationSettings, build_scenario
+from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.recording import Divergence, EngineOutput
 from pusupu.simulation.run import _warn_feedback, assemble
 
@@ -118,3 +119,30 @@ def test_no_feedback_warning_without_clamped_or_uncovered_periods_or_tables():
         _warn_feedback(quiet, _output(11, 1e-3))
         _warn_feedback(no_tables, _output(11, 1e-3, clamped=3, uncovered=2,
                                           max_excess=np.array([1.0, 1.0, 1.0])))
+
+
+def test_a_runs_feedback_warnings_point_at_the_caller_of_simulate(robot):
+    """A 20 ms hold at home with a T–S model that never saw home: both warnings, attributed.
+
+    The model is trained with z 1 mm to 10 mm above home (so home's z is clamped in each of the
+    20 control periods of 1 ms) and with x only in the outer tenths of its range (6 fuzzy sets:
+    home's x, at the middle, lies in a cell whose corners no sample fired).
+    """
+    home = robot.home_pose
+    rng = np.random.default_rng(0)
+    lo = home - np.array([0.01, 0.01, -0.001, 0.02, 0.02])
+    hi = home + np.array([0.01, 0.01, 0.01, 0.02, 0.02])
+    x = np.vstack([lo + (hi - lo) * rng.uniform(0.0, 0.1, (200, 5)),
+                   lo + (hi - lo) * rng.uniform(0.9, 1.0, (200, 5)), lo, hi])
+    model = TSFuzzyModel.fit(x, 500.0 + 10.0 * x[:, 0], (6, 2, 2, 2, 2))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = simulate(robot, SimulationSettings(trajectory="hold", duration=0.02),
+                     branch6_model=model)
+    assert (r.feedback_clamped_steps, r.feedback_uncovered_steps) == (20, 20)
+    ours = [w for w in caught if str(w.message).startswith("fuzzy-PI feedback")]
+    assert [w.category for w in ours] == [ExtrapolationWarning, UncoveredInputWarning]
+    assert str(ours[0].message).startswith("fuzzy-PI feedback: the measured pose left the T-S "
+                                           "model's training range in 20 of 20 control "
+                                           "periods and was clamped ('z' by up to ")
+    assert all(attributed_to_caller(w, __file__) for w in ours), [w.filename for w in ours]
