@@ -199,6 +199,26 @@ def test_closed_loop_model_matches_smith_simulation_under_mismatch():
     np.testing.assert_allclose(sim, y, rtol=0, atol=SS_TOL)
 
 
+@pytest.mark.parametrize(("n_plant", "n_model"), [(1, 1), (2, 1), (1, 2), (3, 3)])
+def test_closed_loop_model_matches_smith_simulation_at_short_registers(n_plant, n_model):
+    """closed_loop() equals the simulated SmithPredictor for one- to three-sample delays.
+
+    There the u and yhat registers are one or a few samples long, the edge cases of the
+    register bookkeeping (the 200-sample case is the test above).
+    """
+    plant = plant_model("first-order K=10 T=0.05 s")
+    model = plant.scaled(0.9)
+    ref = random_steps(400, seed=51)
+    smith = SmithPredictor(paper_pi(), model, n_model * DT)
+    sim = simulate_loop(smith, plant, ref, plant_delay=n_plant * DT).output
+    cl = closed_loop(plant, paper_pi().to_state_space(), n_plant, model, n_model)
+    x, y = np.zeros(cl.n_states), np.zeros(ref.size)
+    for k, r in enumerate(ref):
+        y[k] = (cl.c @ x)[0]
+        x = cl.a @ x + cl.b @ [r]
+    np.testing.assert_allclose(sim, y, rtol=0, atol=SS_TOL)
+
+
 class _Recorder(Controller):
     """Returns u_k = k + 1 and records the feedback it is given."""
 
