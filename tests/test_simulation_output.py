@@ -6,7 +6,9 @@ result and each number in a warning can be read off the inputs.
 
 from __future__ import annotations
 
+import io
 import math
+import sys
 import warnings
 from types import SimpleNamespace
 
@@ -146,3 +148,21 @@ def test_a_runs_feedback_warnings_point_at_the_caller_of_simulate(robot):
                                            "model's training range in 20 of 20 control "
                                            "periods and was clamped ('z' by up to ")
     assert all(attributed_to_caller(w, __file__) for w in ours), [w.filename for w in ours]
+
+
+class _Terminal(io.StringIO):
+    """A captured stderr that says it is a terminal (where the progress bar may show)."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_shows_on_a_terminal_only_when_asked(robot, monkeypatch):
+    """The reference engine's bar: off by default, drawn on a terminal with progress=True."""
+    settings = SimulationSettings(controller="force-pi", duration=0.01)
+    for kwargs, shown in (({}, False), ({"progress": True}, True)):
+        terminal = _Terminal()
+        monkeypatch.setattr(sys, "stderr", terminal)
+        simulate(robot, settings, engine="python", **kwargs)
+        monkeypatch.undo()
+        assert ("simulate force-pi" in terminal.getvalue()) is shown, kwargs
