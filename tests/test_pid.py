@@ -87,8 +87,10 @@ def test_from_time_constant_gives_parallel_gains():
 
 
 def test_from_time_constant_defaults_to_pi_and_keeps_its_settings():
-    """Without td the ideal form is a PI (K_D = 0, no derivative filter); the settings given
-    are the controller's (a 0.5 limit clips a 2.0 command)."""
+    """Without td the ideal form is a PI, and the settings given are the controller's.
+
+    K_D = 0 and no derivative filter; a 0.5 output limit clips a 2.004 command.
+    """
     pi = PIController.from_time_constant(2.0, 0.5, DT)
     assert float(pi.gains.kd) == 0.0 and pi.gains.derivative_filter == 0.0
     limited = PIController.from_time_constant(2.0, 0.5, DT,

@@ -129,6 +129,13 @@ def prepare(name: str, fresh: bool) -> Path:
     if not (work / "mutants-src").is_symlink():
         (work / "mutants-src").symlink_to(Path("mutants") / "src")
     (work / "pyproject.toml").write_text(group_config(GROUPS[name]))
+    # mutmut copies src/ into mutants/ only where a file is missing there, so a core rebuilt
+    # after the group's first run (run.sh builds it into src/pusupu/) is copied by hand.
+    copy = work / "mutants" / "src" / "pusupu"
+    if copy.is_dir():
+        for so in (ROOT / "src" / "pusupu").glob("_core.*.so"):
+            if not (copy / so.name).exists() or (copy / so.name).read_bytes() != so.read_bytes():
+                shutil.copy2(so, copy / so.name)
     return work
 
 
