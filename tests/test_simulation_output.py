@@ -9,6 +9,7 @@ from __future__ import annotations
 import io
 import math
 import sys
+import time
 import warnings
 from types import SimpleNamespace
 
@@ -16,6 +17,7 @@ import numpy as np
 import pytest
 from conftest import attributed_to_caller
 
+from pusupu.errors import InputError
 from pusupu.identification import ExtrapolationWarning, TSFuzzyModel, UncoveredInputWarning
 from pusupu.identification.rule_tables import RuleTables
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
@@ -166,3 +168,18 @@ def test_the_progress_bar_shows_on_a_terminal_only_when_asked(robot, monkeypatch
         simulate(robot, settings, engine="python", **kwargs)
         monkeypatch.undo()
         assert ("simulate force-pi" in terminal.getvalue()) is shown, kwargs
+
+
+def test_an_unknown_engine_is_named_with_the_choices(robot):
+    """engine="matlab" is refused before any work, naming the choices and the value given."""
+    with pytest.raises(InputError, match=r"^engine: expected one of \('core', 'python'\), "
+                                         r"got 'matlab'$"):
+        simulate(robot, engine="matlab")
+
+
+def test_the_wall_time_is_that_of_the_call(robot):
+    """A run's wall_s [s] is positive and at most the time the caller waited for simulate()."""
+    t0 = time.perf_counter()
+    r = simulate(robot, SimulationSettings(controller="force-pi", duration=0.01))
+    waited = time.perf_counter() - t0
+    assert 0.0 < r.wall_s <= waited
