@@ -13,7 +13,7 @@ import pytest
 from pusupu.errors import SettingError
 from pusupu.schema import SETTINGS
 from pusupu.simulation import SimulationSettings
-from pusupu.simulation.settings import _declared
+from pusupu.simulation.settings import _declared, as_settings
 
 
 def test_record_dt_may_be_up_to_1e9_steps_of_dt():
@@ -74,3 +74,10 @@ def test_a_settings_field_is_declared_by_its_schema_option():
     fields = {x.name: x for x in dataclasses.fields(SimulationSettings)}
     assert fields["record_dt"].default == 0.005
     assert fields["record_dt"].metadata["option"] is SETTINGS["record_dt"]
+
+
+def test_settings_of_another_type_are_refused_under_the_name_settings_by_default():
+    """as_settings() names the argument 'settings' unless told otherwise, and says the type."""
+    with pytest.raises(SettingError, match=r"^settings: expected a SimulationSettings \(or "
+                                           r"None\), got str 'fuzzy-pi'$"):
+        as_settings("fuzzy-pi")
