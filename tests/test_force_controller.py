@@ -64,3 +64,15 @@ def test_branch6_model_unit_gain_and_fast(robot):
         y.append(float((m.c @ x)[0]))
         x = m.a @ x + m.b[:, 0]
     assert abs(y[50] - 1.0) < 0.02 and y[1] > 0.5
+
+
+def test_the_gains_it_reports_are_the_gains_it_applies():
+    """`gains` is what the controller applies.
+
+    One step from a zero integral with the current entry is K_P e + K_I dt e, by hand from
+    `controller.gains`.
+    """
+    fc = ForceController(ForceGains(0.3, 7.0), 2e-3, entry="current")
+    g, e = fc.gains, 180.0 - 172.5
+    assert fc.step(180.0, 172.5) == pytest.approx(g.kp * e + g.ki * 2e-3 * e, abs=1e-12)
+    assert (g.kp, g.ki) == (0.3, 7.0)

@@ -16,6 +16,7 @@ from pusupu.controllers import (
     smith_robustness,
 )
 from pusupu.controllers.base import Controller
+from pusupu.controllers.force import ForceController, ForceGains
 from pusupu.controllers.smith_predictor import (
     closed_loop,
     simulate_loop,
@@ -253,6 +254,32 @@ def test_zero_model_delay_passes_measurement_unchanged():
     wrapped = simulate_loop(SmithPredictor(paper_pi(), plant.scaled(3.0), 0.0), plant, ref,
                             plant_delay=0.02)
     np.testing.assert_array_equal(wrapped.output, bare.output)
+
+
+@pytest.mark.parametrize(("delay", "steps"), [(0.0, 20), (3 * DT, 1)])
+def test_smith_passes_the_feedforward_to_its_primary_controller(delay, steps):
+    """A previewed feed-forward given to the predictor reaches the primary force PI.
+
+    A ForceController stepped beside it with the same feedback gives the same commands:
+    the measurement itself for a zero model delay (every step), and on the first step of a
+    delayed one (model at rest, its delay line at zero). With ff != r a dropped ff would feed
+    r forward instead, 30 N or more away.
+    """
+    smith = SmithPredictor(ForceController(ForceGains(KP, KI), DT),
+                           plant_model("first-order K=1 T=0.05 s"), delay)
+    twin = ForceController(ForceGains(KP, KI), DT)
+    rng = np.random.default_rng(52)
+    for k in range(steps):
+        r, y, ff = 180.0 + k, 178.0 + rng.normal(), 150.0 - k
+        assert smith.step(r, y, ff) == pytest.approx(twin.step(r, y, ff), abs=1e-12)
+
+
+def test_smith_names_a_measurement_of_the_wrong_shape():
+    """A two-channel measurement for a one-output model is refused, naming both shapes."""
+    smith = SmithPredictor(paper_pi(), plant_model("first-order K=1 T=0.05 s"), TAU)
+    with pytest.raises(InputError, match=r"model has 1 outputs, got a measurement of shape "
+                                         r"\(2,\)"):
+        smith.step(1.0, np.zeros(2))
 
 
 def test_smith_rejects_biproper_model_and_other_dt():
