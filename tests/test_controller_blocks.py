@@ -39,6 +39,26 @@ def test_delay_line_returns_the_initial_value_then_the_inputs_n_samples_late():
     np.testing.assert_array_equal(line.push(np.array([5.0, 5.0])), [7.0, -1.0])
 
 
+@pytest.mark.parametrize("n", [1, 2])
+def test_a_reset_line_answers_as_a_fresh_one(n):
+    """After reset() an n-sample line replays a fresh line's outputs for the same inputs.
+
+    One- and two-sample rings, where a wrong start index reads past the ring or off by one;
+    its sample count restarts too: a NaN on the first push after reset is sample 0.
+    """
+    inputs = [3.0, -1.0, 4.0, 1.5, -9.0]
+    fresh_line = DelayLine(n * DT, DT, initial=2.0)
+    fresh = [fresh_line.push(x) for x in inputs]
+    used = DelayLine(n * DT, DT, initial=2.0)
+    for x in (8.0, 7.0, 6.0):
+        used.push(x)
+    used.reset()
+    assert [used.push(x) for x in inputs] == fresh == [2.0] * n + inputs[:len(inputs) - n]
+    used.reset()
+    with pytest.raises(InputError, match=r"got NaN or inf at sample 0 \(0-based"):
+        used.push(math.nan)
+
+
 def test_a_scalar_line_returns_floats_and_zero_delay_is_the_identity():
     """A scalar line returns floats; n = 0 returns the very object pushed."""
     line = DelayLine(0.02, DT)

@@ -282,6 +282,29 @@ def test_smith_names_a_measurement_of_the_wrong_shape():
         smith.step(1.0, np.zeros(2))
 
 
+def test_model_and_plant_errors_name_which_model():
+    """The refusals name the Smith model or the plant and both sampling periods."""
+    slow = DiscreteStateSpace.from_transfer_function([1.0], [0.05, 1.0], 2 * DT)
+    with pytest.raises(InputError, match=r"^the Smith model is sampled at dt = 0\.002 s but "
+                                         r"the controller at 0\.001 s"):
+        SmithPredictor(paper_pi(), slow, TAU)
+    biproper = DiscreteStateSpace([[0.5]], [[1.0]], [[1.0]], [[0.1]], DT)
+    with pytest.raises(InputError, match=r"^the Smith model has a nonzero D matrix"):
+        SmithPredictor(paper_pi(), biproper, TAU)
+    with pytest.raises(InputError, match=r"^the plant is sampled at dt = 0\.002 s but the "
+                                         r"controller at 0\.001 s"):
+        simulate_loop(paper_pi(), slow, np.ones(10))
+
+
+def test_smith_model_delay_rounding_is_the_one_given():
+    """A 2.6-sample model delay is 3 samples with rounding="nearest"; "exact" refuses it."""
+    model = plant_model("first-order K=1 T=0.05 s")
+    smith = SmithPredictor(paper_pi(), model, 2.6 * DT, rounding="nearest")
+    assert smith.model_delay_samples == 3 and smith.model_delay == pytest.approx(3 * DT)
+    with pytest.raises(InputError):
+        SmithPredictor(paper_pi(), model, 2.6 * DT)
+
+
 def test_smith_rejects_biproper_model_and_other_dt():
     """A model with D != 0 or another sampling period raises InputError."""
     with pytest.raises(InputError, match="algebraic loop"):
