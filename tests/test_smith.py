@@ -305,6 +305,61 @@ def test_smith_model_delay_rounding_is_the_one_given():
         SmithPredictor(paper_pi(), model, 2.6 * DT)
 
 
+class _SumOfErrors(Controller):
+    """u_k = 0.1 * sum(r_k - y_k): two errors to one command."""
+
+    def __init__(self, dt: float):
+        self.dt = dt
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, reference, measurement, *extra):
+        return 0.1 * float(np.sum(np.asarray(reference) - np.asarray(measurement)))
+
+
+#: One input, two outputs (y = (x, x / 2)), x_{k+1} = 0.9 x_k + u_k.
+TWO_OUTPUTS = DiscreteStateSpace([[0.9]], [[1.0]], [[1.0], [0.5]], [[0.0], [0.0]], DT)
+
+
+def test_loop_command_shape_follows_the_plant_inputs():
+    """The recorded command is (N,) for one input and one output, (N, 1) for one input.
+
+    The second case under a two-output reference; its commands are the controller's, by hand.
+    """
+    siso = simulate_loop(paper_pi(), plant_model("first-order K=1 T=0.05 s"), np.ones(5))
+    assert siso.command.shape == (5,) and siso.output.shape == (5,)
+    mimo = simulate_loop(_SumOfErrors(DT), TWO_OUTPUTS, np.ones((4, 2)))
+    assert mimo.command.shape == (4, 1) and mimo.output.shape == (4, 2)
+    x, expected = 0.0, []
+    for _ in range(4):
+        u = 0.1 * ((1.0 - x) + (1.0 - 0.5 * x))
+        expected.append(u)
+        x = 0.9 * x + u
+    np.testing.assert_allclose(mimo.command[:, 0], expected, rtol=0, atol=1e-15)
+
+
+def test_loop_reference_shape_and_plant_are_checked_by_name():
+    """Refusals name their cause; a plant delay's "nearest" rounding reaches the line.
+
+    A reference that does not fit the plant's outputs (1-D or too wide), a biproper plant.
+    """
+    with pytest.raises(InputError, match=r"reference must be of shape \(N,\) or \(N, 2\), "
+                                         r"got \(4,\)"):
+        simulate_loop(_SumOfErrors(DT), TWO_OUTPUTS, np.ones(4))
+    with pytest.raises(InputError, match=r"got \(4, 3\)"):
+        simulate_loop(_SumOfErrors(DT), TWO_OUTPUTS, np.ones((4, 3)))
+    biproper = DiscreteStateSpace([[0.5]], [[1.0]], [[1.0]], [[0.1]], DT)
+    with pytest.raises(InputError, match=r"^the plant has a nonzero D matrix"):
+        simulate_loop(paper_pi(), biproper, np.ones(4))
+    plant = plant_model("first-order K=1 T=0.05 s")
+    late = simulate_loop(paper_pi(), plant, np.ones(8), plant_delay=2.6 * DT,
+                         rounding="nearest")
+    assert np.all(late.output[:4] == 0.0) and late.output[4] > 0.0  # u_0 acts at k = 3 + 1
+    with pytest.raises(InputError):
+        simulate_loop(paper_pi(), plant, np.ones(8), plant_delay=2.6 * DT)
+
+
 def test_smith_rejects_biproper_model_and_other_dt():
     """A model with D != 0 or another sampling period raises InputError."""
     with pytest.raises(InputError, match="algebraic loop"):
