@@ -250,6 +250,9 @@ def summarise(name: str, wall_s: float | None) -> dict:
         "message_mutants": len(messages & set(found)),
         "message_survivors": len(messages & set(unexplained)),
         "score": detected / scored if scored else None,
+        # Over the mutants that have a verdict only (a run stopped early leaves "not checked").
+        "score_of_checked": (detected / (scored - counts.get("not checked", 0))
+                             if scored - counts.get("not checked", 0) else None),
         "score_without_messages": plain_detected / len(plain) if plain else None,
         "unexplained_survivors": unexplained, "stale_equivalents": stale, "wall_s": wall_s,
     }
@@ -262,6 +265,8 @@ def summarise(name: str, wall_s: float | None) -> dict:
           + f"; equivalent {len(equivalent_)}; score {pct(summary['score'])} of the "
           f"non-equivalent, {pct(summary['score_without_messages'])} without message-text "
           f"mutants ({summary['message_survivors']} of {summary['message_mutants']} survive)"
+          + (f"; {pct(summary['score_of_checked'])} of the checked non-equivalent"
+             if counts.get("not checked") else "")
           + (f"; wall {wall_s:.0f} s" if wall_s is not None else ""))
     for m in unexplained:
         print(f"    survivor: {m} ({found[m]}{', message' if m in messages else ''})")
