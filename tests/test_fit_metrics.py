@@ -1,0 +1,36 @@
+"""Training metrics of a fit, from hand-computed residuals, and estimate()'s default form."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from pusupu.identification import FitMetrics
+from pusupu.identification.estimation import estimate, rls_information
+
+EXACT = 1e-12  # [-] round-off of a few float64 operations
+
+
+def test_metrics_of_one_error_of_two_by_hand():
+    """Outputs 1, 2, 3, 4 fitted as 1, 2, 3, 6: one error of 2 [output units].
+
+    RMSE = sqrt(4 / 4) = 1, max |err| = 2, std(y) = sqrt(1.25) (population), so
+    NRMSE = 1 / sqrt(1.25) and R^2 = 1 - SSE / SST = 1 - 4 / 5 = 0.2; the counts are ints.
+    """
+    m = FitMetrics.from_residuals(np.array([1.0, 2.0, 3.0, 4.0]),
+                                  np.array([1.0, 2.0, 3.0, 6.0]), np.int64(7), np.int64(21))
+    assert m.rmse == pytest.approx(1.0, rel=EXACT)
+    assert m.max_abs_error == pytest.approx(2.0, rel=EXACT)
+    assert m.nrmse == pytest.approx(1.0 / np.sqrt(1.25), rel=EXACT)
+    assert m.r2 == pytest.approx(0.2, rel=EXACT)
+    assert (m.n_samples, m.n_rules, m.n_parameters) == (4, 7, 21)
+    assert all(type(v) is int for v in (m.n_samples, m.n_rules, m.n_parameters))
+
+
+def test_estimate_defaults_to_the_information_form_of_rls():
+    """estimate(x, y, "rls", alpha, None) without rls_form is the closed (information) form."""
+    rng = np.random.default_rng(4)
+    x = sp.csr_matrix(rng.normal(size=(20, 6)))
+    y = rng.normal(size=(20, 2))
+    np.testing.assert_array_equal(estimate(x, y, "rls", 40.0, None), rls_information(x, y, 40.0))
