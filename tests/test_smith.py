@@ -360,6 +360,67 @@ def test_loop_reference_shape_and_plant_are_checked_by_name():
         simulate_loop(paper_pi(), plant, np.ones(8), plant_delay=2.6 * DT)
 
 
+class _Constant(Controller):
+    """u_k = value; records the type of every measurement it is given."""
+
+    def __init__(self, dt: float, value):
+        self.dt, self.value = dt, value
+        self.reset()
+
+    def reset(self) -> None:
+        self.measurements: list = []
+
+    def step(self, reference, measurement, *extra):
+        self.measurements.append(measurement)
+        return self.value
+
+
+#: y_k = u_{k-1}: a pure one-sample lag, so a constant command 1.0 gives y = 1.0 exactly.
+LAG = DiscreteStateSpace([[0.0]], [[1.0]], [[1.0]], [[0.0]], DT)
+
+
+def test_loop_output_on_its_bound_is_accepted_and_beyond_it_diverges():
+    """|y| <= bound is accepted; beyond it the loop stops, naming what and when.
+
+    y = 1.0 exactly at a bound of 1.0 runs on; a bound of 0.5 stops the loop at sample 1
+    with the output quantity, its time and the response so far.
+    """
+    ok = simulate_loop(_Constant(DT, 1.0), LAG, np.zeros(4), divergence_bound=1.0)
+    np.testing.assert_array_equal(ok.output, [0.0, 1.0, 1.0, 1.0])
+    with pytest.raises(DivergenceError, match=r"left the bound 0\.5 at sample 1") as info:
+        simulate_loop(_Constant(DT, 1.0), LAG, np.zeros(4), divergence_bound=0.5)
+    err = info.value
+    assert err.quantity == "output" and err.time == pytest.approx(DT)
+    assert err.partial.output.shape == (1,) and err.partial.command.tolist() == [1.0]
+
+
+def test_a_single_output_loop_hands_its_controller_a_scalar():
+    """With a 1-D reference the controller's measurement is y_k[0], a scalar, not (1,)."""
+    ctrl = _Constant(DT, 1.0)
+    simulate_loop(ctrl, LAG, np.zeros(3))
+    assert [np.ndim(y) for y in ctrl.measurements] == [0, 0, 0]
+    assert [float(y) for y in ctrl.measurements] == [0.0, 1.0, 1.0]
+
+
+def test_a_command_of_the_wrong_size_is_named():
+    """Two command values for a one-input plant: the count, the sample and the plant's inputs."""
+    with pytest.raises(InputError, match=r"^controller returned 2 values at sample 0, the "
+                                         r"plant takes 1 inputs$"):
+        simulate_loop(_Constant(DT, [1.0, 2.0]), LAG, np.zeros(3))
+
+
+def test_sampling_periods_must_agree_to_1e_12_relative():
+    """A model sampled 1e-7 relative off the control period is refused; 1e-13 off is equal.
+
+    An absolute tolerance of 1e-12 / dt would take the first.
+    """
+    off = DiscreteStateSpace([[0.0]], [[1.0]], [[1.0]], [[0.0]], DT * (1 + 1e-7))
+    with pytest.raises(InputError, match="resample"):
+        SmithPredictor(paper_pi(), off, TAU)
+    same = DiscreteStateSpace([[0.0]], [[1.0]], [[1.0]], [[0.0]], DT * (1 + 1e-13))
+    assert SmithPredictor(paper_pi(), same, TAU).model is same
+
+
 def test_smith_rejects_biproper_model_and_other_dt():
     """A model with D != 0 or another sampling period raises InputError."""
     with pytest.raises(InputError, match="algebraic loop"):
