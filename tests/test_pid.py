@@ -162,3 +162,49 @@ def test_bad_inputs_raise():
         PIController(PIGains(KP, KI), 0.0)
     with pytest.raises(InputError):
         PIGains(kp=np.ones(2), ki=np.ones(3))
+
+
+def test_a_command_exactly_on_a_limit_still_integrates():
+    """Clamping holds the integrator only for a command strictly beyond a limit.
+
+    K_P = 0.5, K_I dt = 0.5, e = 1: the command is 0.5 + 0.5 = 1.0, exactly the upper limit,
+    so I = 0.5 is kept and the next zero-error step commands 0.5; the mirror case at the
+    lower limit -1.0 commands -0.5.
+    """
+    for sign in (1.0, -1.0):
+        pi = PIController(PIGains(kp=0.5, ki=500.0), DT, PISettings(output_min=-1.0,
+                                                                     output_max=1.0))
+        assert float(pi.step(sign, 0.0)) == sign * 1.0
+        assert float(pi.integral) == sign * 0.5
+        assert float(pi.step(0.0, 0.0)) == sign * 0.5
+
+
+def test_below_the_lower_limit_an_inward_increment_still_integrates():
+    """Below output_min the integrator holds only increments that push further down.
+
+    A falling error (5 then 0.1) gives a large negative derivative term: the command is far
+    below the lower limit while the increment K_I dt e = 0.05 is positive (inward), so it is
+    integrated: I = 2.5 + 0.05, by hand.
+    """
+    pi = PIController(PIGains(kp=1.0, ki=500.0, kd=0.01), DT, PISettings(output_min=-1.0))
+    pi.step(5.0, 0.0)
+    assert float(pi.integral) == 2.5
+    assert float(pi.step(0.1, 0.0)) == -1.0  # 0.1 + 2.55 - 49 = -46.35, clipped
+    assert float(pi.integral) == pytest.approx(2.55, abs=1e-12)
+
+
+@pytest.mark.parametrize("field", ["ki", "kd", "output_min", "output_max"])
+def test_a_gain_or_limit_of_another_width_is_named_on_the_first_step(field):
+    """Three channels in one gain or limit and a two-channel signal are refused by name.
+
+    On the first step; each of K_I, K_D and both limits takes part in the shape check.
+    """
+    gains = {"kp": 1.0, "ki": 1.0, "kd": 0.0}
+    limits = {"output_min": -10.0, "output_max": 10.0}
+    (gains if field in gains else limits)[field] = (np.array([0.0, 0.0, 0.0]) if field == "kd"
+                                                    else np.full(3, gains.get(field) or
+                                                                 limits.get(field)))
+    pi = PIController(PIGains(**gains), DT, PISettings(**limits))
+    with pytest.raises(InputError, match=r"^signal shape \(2,\) does not broadcast with the "
+                                         r"gain and limit shapes$"):
+        pi.step(np.ones(2), np.zeros(2))
