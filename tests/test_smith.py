@@ -289,7 +289,10 @@ def test_model_and_plant_errors_name_which_model():
                                          r"the controller at 0\.001 s"):
         SmithPredictor(paper_pi(), slow, TAU)
     biproper = DiscreteStateSpace([[0.5]], [[1.0]], [[1.0]], [[0.1]], DT)
-    with pytest.raises(InputError, match=r"^the Smith model has a nonzero D matrix"):
+    with pytest.raises(InputError, match=r"^the Smith model has a nonzero D matrix: its "
+                       r"output at sample k would depend on the command being computed \(an "
+                       r"algebraic loop through the controller\); use a strictly proper model "
+                       r"\(ZOH of a strictly proper G\)$"):
         SmithPredictor(paper_pi(), biproper, TAU)
     with pytest.raises(InputError, match=r"^the plant is sampled at dt = 0\.002 s but the "
                                          r"controller at 0\.001 s"):
