@@ -241,6 +241,7 @@ def summarise(name: str, wall_s: float | None) -> dict:
     scored = len(found) - len(equivalent_)
     plain = [m for m in found if m not in equivalent_ and m not in messages]
     plain_detected = sum(1 for m in plain if m not in undetected)
+    checked = [m for m, st in found.items() if st != "not checked" and m not in equivalent_]
     by_class: dict[str, int] = {}
     for m in equivalent_:
         by_class[eq[m]] = by_class.get(eq[m], 0) + 1
@@ -251,8 +252,8 @@ def summarise(name: str, wall_s: float | None) -> dict:
         "message_survivors": len(messages & set(unexplained)),
         "score": detected / scored if scored else None,
         # Over the mutants that have a verdict only (a run stopped early leaves "not checked").
-        "score_of_checked": (detected / (scored - counts.get("not checked", 0))
-                             if scored - counts.get("not checked", 0) else None),
+        "score_of_checked": (sum(1 for m in checked if found[m] in DETECTED) / len(checked)
+                             if checked else None),
         "score_without_messages": plain_detected / len(plain) if plain else None,
         "unexplained_survivors": unexplained, "stale_equivalents": stale, "wall_s": wall_s,
     }
