@@ -286,7 +286,8 @@ def test_model_and_plant_errors_name_which_model():
     """The refusals name the Smith model or the plant and both sampling periods."""
     slow = DiscreteStateSpace.from_transfer_function([1.0], [0.05, 1.0], 2 * DT)
     with pytest.raises(InputError, match=r"^the Smith model is sampled at dt = 0\.002 s but "
-                                         r"the controller at 0\.001 s"):
+                                         r"the controller at 0\.001 s; resample the model at "
+                                         r"the control period$"):
         SmithPredictor(paper_pi(), slow, TAU)
     biproper = DiscreteStateSpace([[0.5]], [[1.0]], [[1.0]], [[0.1]], DT)
     with pytest.raises(InputError, match=r"^the Smith model has a nonzero D matrix: its "
