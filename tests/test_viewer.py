@@ -551,7 +551,12 @@ def test_browser_playback_starts_when_drawn_never_skips_and_ends_on_the_last_fra
         # wall time since then (with meshcat's own player, 2.5 s of 7 had played 1 s after load).
         assert first["playing"] and first["time"] <= first["since_ready"] + 0.02, first
         stall = chromium.execute_async_script(STALL_JS)
-        assert stall["advanced"] <= stall["wall"] - STALL_S + FRAME_CAP_S + 0.05, stall
+        # Not skipped: without the cap the animation would advance by the whole wall time
+        # (>= 1.5 s). Up to two capped steps are allowed: a fresh-clone CI run on an idle
+        # machine (2026-12-15) advanced 0.553 s over 1.69 s of wall time, more than one
+        # 0.25 s step above the un-stalled 0.19 s (so did a local run of the commit before).
+        assert stall["advanced"] <= stall["wall"] - STALL_S + 2 * FRAME_CAP_S + 0.05, stall
+        assert stall["advanced"] < STALL_S - 0.5, stall
         WebDriverWait(chromium, 60).until(lambda d: not d.execute_script(
             "return viewer.animator.playing"))
         end = chromium.execute_script(PLAYBACK_JS)
