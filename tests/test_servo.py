@@ -16,6 +16,7 @@ from pusupu.controllers.servo import (
 )
 from pusupu.errors import InputError, PusupuError
 from pusupu.params import load_params
+from servo_loop import interconnected_loop
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor
@@ -39,27 +40,7 @@ AFFINE_TOL = 1e-9  # [N]
 
 def _interconnected_loop(mass: float) -> ct.InputOutputSystem:
     """Closed loop built block by block from transfer functions (paper Tables 2 and 4)."""
-    r, g, m = MOTOR.screw_ratio, GAINS, MOTOR
-    blocks = [
-        ct.summing_junction(inputs=["s_ref", "-s"], output="e_s"),
-        ct.tf([g.position_kp * r], [1], inputs="e_s", outputs="w_ref"),
-        ct.summing_junction(inputs=["w_ref", "-w"], output="e_w"),
-        ct.tf([g.speed_kv * g.speed_tv, g.speed_kv], [g.speed_tv, 0], inputs="e_w",
-              outputs="i_ref"),
-        ct.summing_junction(inputs=["i_ref", "-i"], output="e_i"),
-        ct.tf([g.current_ki * g.current_ti, g.current_ki], [g.current_ti, 0], inputs="e_i",
-              outputs="v_cmd"),
-        ct.tf([m.inverter_gain], [m.inverter_time_constant, 1], inputs="v_cmd", outputs="u"),
-        ct.tf([m.torque_constant], [1], inputs="w", outputs="emf"),
-        ct.summing_junction(inputs=["u", "-emf"], output="u_net"),
-        ct.tf([1], [m.inductance, m.resistance], inputs="u_net", outputs="i"),
-        ct.tf([m.force_per_amp], [1], inputs="i", outputs="F_em"),
-        ct.summing_junction(inputs=["F_em", "F_ext"], output="F"),
-        ct.tf([1], [mass, 0], inputs="F", outputs="v"),
-        ct.tf([1], [1, 0], inputs="v", outputs="s"),
-        ct.tf([r], [1], inputs="v", outputs="w"),
-    ]
-    return ct.interconnect(blocks, inplist=["s_ref", "F_ext"], outlist=["s", "i"])
+    return interconnected_loop(MOTOR, GAINS, mass)
 
 
 def _ramp(t: float) -> float:

@@ -447,6 +447,25 @@ def _axis_step(bank: ServoBank, mass: float, load: float, s: np.ndarray, v: np.n
     return s + dt * v_new, v_new, out
 
 
+def _sample(function: Callable[[float], float], t: np.ndarray, name: str) -> np.ndarray:
+    """``function`` at every time of ``t`` [s], as floats; the error names the bad sample.
+
+    Raises:
+        InputError: A value is not a real number, or is NaN or inf.
+    """
+    values = np.empty(t.size)
+    for k, tk in enumerate(t):
+        value = function(float(tk))
+        try:
+            values[k] = value
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{name}(t) at t = {tk} s (sample {k}): expected a number, "
+                             f"got {value!r}") from exc
+        if not np.isfinite(values[k]):
+            raise InputError(f"{name}(t) at t = {tk} s (sample {k}): non-finite value {value!r}")
+    return values
+
+
 def simulate_single_axis(motor: MotorParams, controller: ControllerParams, mass: float,
                          dt: float, t_end: float, reference: Callable[[float], float],
                          reference_velocity: Callable[[float], float] | None = None,
@@ -474,6 +493,11 @@ def simulate_single_axis(motor: MotorParams, controller: ControllerParams, mass:
 
     Returns:
         The sampled trajectory.
+
+    Raises:
+        InputError: Unknown scheme, ``t_end`` shorter than one step, feed-forward without
+            ``reference_velocity``, or a reference that returns a non-number, NaN or inf
+            (the error names the function, the time and the sample).
     """
     if scheme not in SCHEMES:
         raise InputError(f"scheme: expected one of {SCHEMES}, got {scheme!r}")
@@ -487,9 +511,9 @@ def simulate_single_axis(motor: MotorParams, controller: ControllerParams, mass:
     if preload:
         bank.preload(-load_force)
     t = h * np.arange(steps + 1)
-    ref = np.array([reference(tk) for tk in t], dtype=float)
-    vref = (None if reference_velocity is None
-            else np.array([reference_velocity(tk) for tk in t], dtype=float))
+    ref = _sample(reference, t, "reference")
+    vref = None if reference_velocity is None else _sample(reference_velocity, t,
+                                                           "reference_velocity")
     pos, vel, cur = np.empty(steps + 1), np.empty(steps + 1), np.empty(steps + 1)
     force = np.empty(steps)
     s, v = np.array([float(s0)]), np.zeros(1)
