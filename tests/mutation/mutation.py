@@ -74,6 +74,15 @@ GROUPS = {
 }
 
 
+#: mutmut stops a mutant (verdict "timeout", counted as detected) after (t + 1 s) * multiplier
+#: of wall time, or twice that of CPU time, t the recorded time of the tests that reach its
+#: function. mutmut's default 15 lets a mutant that hangs a closed-loop test (t ~ 10 s) run
+#: for nearly 3 min. 8 still allows 8x the recorded time: a surviving mutant of the Python
+#: engine ran its 38 tests (t = 5.1 s) in 11 s of wall time at a load of 3 under nice 19,
+#: and a multiplier of 3 (18 s) had turned such survivors into false timeouts.
+TIMEOUT_MULTIPLIER = 8.0
+
+
 #: Outcomes, from mutmut's exit codes (mutmut.stats.status_by_exit_code).
 DETECTED = ("killed", "timeout", "caught by type check", "segfault")
 UNDETECTED = ("survived", "no tests", "suspicious", "not checked", "skipped")
@@ -109,6 +118,7 @@ def group_config(files: tuple[str, ...]) -> str:
         "pytest_add_cli_args_test_selection = "
         + _toml_list(["tests", *(f"--ignore={t}" for t in IGNORED_TESTS)]),
         "use_git_change_detection = false",
+        f"timeout_multiplier = {TIMEOUT_MULTIPLIER}",
         "",
     ])
 
