@@ -5,6 +5,7 @@ import dataclasses
 import control as ct
 import numpy as np
 import pytest
+from servo_loop import interconnected_loop
 
 from pusupu.controllers import PositionServo, ServoBank
 from pusupu.controllers.servo import (
@@ -16,7 +17,6 @@ from pusupu.controllers.servo import (
 )
 from pusupu.errors import InputError, PusupuError
 from pusupu.params import load_params
-from servo_loop import interconnected_loop
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor

@@ -7,6 +7,7 @@ the continuous poles, or from properties of the step contract; none from the cod
 import control as ct
 import numpy as np
 import pytest
+from servo_loop import interconnected_loop
 
 from pusupu.controllers.servo import (
     closed_loop_state_space,
@@ -15,7 +16,6 @@ from pusupu.controllers.servo import (
     step_map_spectral_radius,
 )
 from pusupu.params import load_params
-from servo_loop import interconnected_loop
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor
@@ -53,7 +53,7 @@ def test_state_space_frequency_response_matches_interconnection(speed_feedforwar
 
 
 def test_state_space_mass_is_the_axis_inertia():
-    """m s'' = F: the external force enters v' as 1/m, also for a mass below 1 kg."""
+    """M s'' = F: the external force enters v' as 1/m, also for a mass below 1 kg."""
     for mass in (0.5, 1.0, 90.0):
         a, b, _, _ = closed_loop_state_space(MOTOR, GAINS, mass)
         assert b[1, 2] == pytest.approx(1.0 / mass, rel=1e-15)
@@ -85,8 +85,11 @@ def _first_motion(scheme, **kwargs):
 
 @pytest.mark.parametrize(("scheme", "first"), [("explicit", 6), ("implicit", 5)])
 def test_explicit_samples_the_start_of_a_step_implicit_its_end(scheme, first):
-    """A reference that leaves 0 at t = 5 ms moves the axis in the step that starts at 5 ms
-    (explicit) or ends there (implicit), for the position and for the fed-forward speed."""
+    """A reference leaving 0 at 5 ms moves the axis in the step that starts (ends) there.
+
+    Explicit: the step that starts at 5 ms; implicit: the one that ends there; for the position
+    reference and for the fed-forward speed alike.
+    """
     late = 4.5e-3  # [s], between samples 4 and 5
     assert _first_motion(scheme, reference=lambda t: 1e-3 * (t > late)) == first
     assert _first_motion(scheme, reference=lambda t: 0.0,

@@ -140,7 +140,7 @@ def test_error_messages_say_what_is_wrong(case):
 
 @pytest.mark.parametrize("n", [0, -2, True, 2.5, "3", None])
 def test_servo_count_must_be_a_positive_integer(n):
-    """n = 0, negative, a bool, a float, a string or None is refused (not truncated)."""
+    """A count of 0, negative, a bool, a float, a string or None is refused (not truncated)."""
     with pytest.raises(InputError, match="^n: expected a positive number of branches"):
         PositionServo(GAINS, n=n)
 
