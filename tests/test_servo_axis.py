@@ -63,7 +63,8 @@ def test_state_space_mass_is_the_axis_inertia():
 @pytest.mark.parametrize("scheme", ["explicit", "implicit"])
 def test_feedforward_tracking_follows_the_continuous_loop(scheme):
     """A 2 Hz sine with its speed fed forward follows the continuous closed loop."""
-    res = simulate_single_axis(MOTOR, GAINS, MASS, 1e-5, 0.2,
+    # dt = 50 us: the first-order step error is 6e-4 A (explicit), 2e-4 A (implicit)
+    res = simulate_single_axis(MOTOR, GAINS, MASS, 5e-5, 0.15,
                                lambda t: AMPLITUDE * np.sin(OMEGA * t),
                                reference_velocity=lambda t: AMPLITUDE * OMEGA * np.cos(OMEGA * t),
                                scheme=scheme, speed_feedforward=True)
