@@ -35,11 +35,40 @@ def cached(monkeypatch, quick_rep):
     monkeypatch.setattr(reproduction, "reproduce", lambda *a, **k: quick_rep)
 
 
+@pytest.fixture
+def without_figures(monkeypatch):
+    """The report's sections without their figures (~5 s of PNG rendering per report).
+
+    For the tests of the output folder (refusal, --force, an interrupted write), whose subject
+    is which files are replaced and when, not what the figures show.
+    """
+    monkeypatch.setattr(document, "_sections", lambda rep, out: [])
+    monkeypatch.setattr(document, "_workspace_section", lambda rep, out: ("6. Workspace", "-"))
+    monkeypatch.setattr(document, "_claim_section", lambda rep, out: ("Claim map", "-"))
+
+
+#: (figure, file) of every figure the quick report drew, kept by :func:`quick_report`.
+DRAWN: list = []
+
+
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory, quick_rep):
+    """The quick reproduction's report, written once by the CLI; its figures kept in DRAWN."""
+    import pusupu.report.plots as plots
+    import pusupu.report.workspace_plots as workspace_plots
+
     out = tmp_path_factory.mktemp("repro") / "report"
+    finish = plots._finish
+
+    def keep(fig, path, return_figure):
+        DRAWN.append((fig, path))
+        return finish(fig, path, return_figure)
+
+    DRAWN.clear()
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(reproduction, "reproduce", lambda *a, **k: quick_rep)
+        mp.setattr(plots, "_finish", keep)
+        mp.setattr(workspace_plots, "_finish", keep)
         assert main(["reproduce", "--quick", "--out", str(out)]) == 0
     return out
 
@@ -134,7 +163,7 @@ def test_results_json_is_strict_json_with_a_complete_manifest(quick_report, robo
 
 
 def test_interrupted_reproduce_leaves_the_older_report_whole(quick_report, cached, capsys,
-                                                             monkeypatch):
+                                                             monkeypatch, without_figures):
     """Ctrl-C while writing a new report: exit 130, the older report unchanged, no leftovers."""
     before = {p.name: p.read_bytes() for p in quick_report.iterdir()}
 
@@ -149,7 +178,8 @@ def test_interrupted_reproduce_leaves_the_older_report_whole(quick_report, cache
     assert not [p for p in quick_report.parent.iterdir() if p.name.startswith(".")]
 
 
-def test_reproduce_keeps_a_users_report_unless_forced(tmp_path, cached, capsys):
+def test_reproduce_keeps_a_users_report_unless_forced(tmp_path, cached, capsys,
+                                                      without_figures):
     """A user's own index.html in the folder: refused before computing; --force replaces it."""
     out = tmp_path / "mine"
     out.mkdir()
@@ -284,25 +314,12 @@ def test_table1_improvements_are_signed(quick_report):
         assert cells[3] == f"{expected:+.1f}", row
 
 
-def test_every_report_figure_is_readable(quick_rep, tmp_path, monkeypatch):
+def test_every_report_figure_is_readable(quick_report):
     """Every figure of a report fits the page 1:1, with >= MIN_FONT_PT text and free legends."""
     from readability import readability_problems
 
-    import pusupu.report.plots as plots
-    import pusupu.report.workspace_plots as workspace_plots
-
-    drawn = []
-    finish = plots._finish
-
-    def keep(fig, path, return_figure):
-        drawn.append((fig, path))
-        return finish(fig, path, return_figure)
-
-    monkeypatch.setattr(plots, "_finish", keep)
-    monkeypatch.setattr(workspace_plots, "_finish", keep)
-    document.write_report(quick_rep, tmp_path / "r")
-    assert len(drawn) == len(list((tmp_path / "r").glob("*.png")))
-    problems = [p for fig, path in drawn for p in readability_problems(fig, Path(path).name)]
+    assert len(DRAWN) == len(list(quick_report.glob("*.png")))
+    problems = [p for fig, path in DRAWN for p in readability_problems(fig, Path(path).name)]
     assert not problems, "\n".join(problems)
 
 
