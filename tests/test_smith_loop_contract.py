@@ -205,3 +205,12 @@ def test_state_space_channels_can_be_asked_for_scalar_gains():
     ss = _pi().to_state_space(3)
     assert (ss.n_inputs, ss.n_outputs) == (3, 3)
     assert spectral_radius(ss) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("gain", [1 + 2j, [1.0, 2.0], "half"])
+def test_a_model_gain_must_be_real_and_one_per_output(gain):
+    """A complex gain, one gain too many or a word: refused, naming the gain and the count."""
+    with pytest.raises(InputError) as err:
+        _plant().scaled(gain)
+    assert str(err.value) == (f"gain: expected a real number or 1 of them (one per output), "
+                              f"got {gain!r}")

@@ -127,8 +127,15 @@ class DiscreteStateSpace:
 
         Returns:
             The model with C and D scaled row by row (same poles, gain times the DC gain).
+
+        Raises:
+            InputError: ``gain`` is not real, or not broadcastable to one factor per output.
         """
-        g = np.broadcast_to(np.asarray(gain, dtype=float), (self.n_outputs,))[:, None]
+        try:
+            g = np.broadcast_to(np.asarray(gain, dtype=float), (self.n_outputs,))[:, None]
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"gain: expected a real number or {self.n_outputs} of them (one "
+                             f"per output), got {gain!r}") from exc
         return DiscreteStateSpace(self.a, self.b, g * self.c, g * self.d, self.dt)
 
     def dc_gain(self) -> np.ndarray:
