@@ -214,3 +214,11 @@ def test_a_model_gain_must_be_real_and_one_per_output(gain):
         _plant().scaled(gain)
     assert str(err.value) == (f"gain: expected a real number or 1 of them (one per output), "
                               f"got {gain!r}")
+
+
+def test_robustness_refuses_a_primary_controller_of_two_channels():
+    """A PI of two channels cannot close a single-output loop: the loop's own error."""
+    two = PIController(PIGains([0.05, 0.05], 1.2), DT)
+    with pytest.raises(InputError) as err:
+        smith_robustness(_plant(), 0.01, two, duration=0.1)
+    assert str(err.value) == "controller maps 2 -> 2 signals, the loop needs 1 -> 1"

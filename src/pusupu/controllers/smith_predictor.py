@@ -411,7 +411,7 @@ def smith_robustness(plant: DiscreteStateSpace, delay: float, controller: PICont
     nominal = plant if model is None else model
     n_plant = delay_samples(delay, plant.dt)
     ref = np.full(int(round(duration / plant.dt)), float(amplitude))
-    c_ss = controller.to_state_space(1)
+    c_ss = controller.to_state_space()
     bound = divergence_factor * abs(amplitude)
 
     def run(ctrl: Controller) -> tuple[float, float]:
