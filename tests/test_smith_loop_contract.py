@@ -222,3 +222,47 @@ def test_robustness_refuses_a_primary_controller_of_two_channels():
     with pytest.raises(InputError) as err:
         smith_robustness(_plant(), 0.01, two, duration=0.1)
     assert str(err.value) == "controller maps 2 -> 2 signals, the loop needs 1 -> 1"
+
+
+def _loop_response(time, reference, output):
+    from pusupu.controllers.smith_predictor import LoopResponse
+
+    r, y = np.asarray(reference, float), np.asarray(output, float)
+    return LoopResponse(np.asarray(time, float), r, y, np.zeros_like(y))
+
+
+@pytest.mark.parametrize("start", [0.0, 2.0])
+def test_step_metrics_by_hand(start):
+    """Overshoot, IAE and final error of four samples 0.5 s apart, by hand.
+
+    The final reference 2 is the target (a window may start later than t = 0): the peak 2.5
+    is 25 % over; IAE = (0 + 0.5 + 1.5 + 0.5) x 0.5 s; final error 0.5.
+    """
+    from pusupu.controllers.smith_predictor import step_metrics
+
+    m = step_metrics(_loop_response(start + np.array([0.0, 0.5, 1.0, 1.5]), [0, 1, 1, 2],
+                                    [0, 0.5, 2.5, 1.5]))
+    assert (m.overshoot, m.iae, m.final_error) == (0.25, 1.25, 0.5)
+    neg = step_metrics(_loop_response([0.0, 0.5], [-1, -1], [-1.5, -1]))  # a negative step
+    assert (neg.overshoot, neg.iae, neg.final_error) == (0.5, 0.25, 0.0)
+
+
+def test_step_metrics_of_one_sample_has_no_duration():
+    """A single sample spans no time: IAE 0 whatever its error."""
+    from pusupu.controllers.smith_predictor import step_metrics
+
+    m = step_metrics(_loop_response([0.0], [1.0], [0.25]))
+    assert (m.overshoot, m.iae, m.final_error) == (0.0, 0.0, 0.75)
+
+
+@pytest.mark.parametrize(("reference", "output", "message"), [
+    ([[1.0, 1.0]], [[0.5, 0.5]], "step_metrics needs a single-output response (shape (N,))"),
+    ([1.0, 0.0], [0.5, 0.5], "step_metrics needs a nonzero final reference"),
+])
+def test_step_metrics_refusals(reference, output, message):
+    """Two outputs, or a final reference of 0 (no step to measure against): refused."""
+    from pusupu.controllers.smith_predictor import step_metrics
+
+    with pytest.raises(InputError) as err:
+        step_metrics(_loop_response(np.arange(len(reference)) * 0.1, reference, output))
+    assert str(err.value) == message
