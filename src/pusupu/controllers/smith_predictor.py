@@ -32,7 +32,7 @@ DT_TOLERANCE = 1e-12
 
 
 def _check_same_dt(what: str, dt: float, other: float) -> None:
-    if abs(dt - other) > DT_TOLERANCE * max(dt, other):
+    if not math.isclose(dt, other, rel_tol=DT_TOLERANCE):  # both > 0 (DiscreteStateSpace)
         raise InputError(f"{what} is sampled at dt = {other} s but the controller at {dt} s; "
                          "resample the model at the control period")
 
