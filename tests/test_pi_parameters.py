@@ -26,7 +26,7 @@ def test_limits_are_stored_as_floats():
 @pytest.mark.parametrize(("lo", "hi"), [(1.0, 0.0), (np.nan, 1.0), (0.0, [1.0, np.nan]),
                                         (None, 1.0)])
 def test_limits_must_be_ordered_numbers(lo, hi):
-    """min > max, a NaN or a missing limit: refused with both limits in the message."""
+    """Min > max, a NaN or a missing limit: refused with both limits in the message."""
     with pytest.raises(InputError, match=r"^need output_min <= output_max, got "):
         PISettings(output_min=lo, output_max=hi)
 
@@ -38,7 +38,7 @@ def test_equal_limits_fix_the_output():
 
 
 def test_a_derivative_gain_of_another_shape_is_refused():
-    """kd of 3 entries against kp of 2: refused, the message giving all three shapes."""
+    """Kd of 3 entries against kp of 2: refused, the message giving all three shapes."""
     with pytest.raises(InputError) as err:
         PIGains([1.0, 2.0], 1.0, [0.1, 0.2, 0.3])
     assert str(err.value) == "gain shapes (2,), (), (3,) do not broadcast"
