@@ -25,7 +25,7 @@ def test_a_bad_continuous_matrix_is_named(name):
 
 @pytest.mark.parametrize("dt", [0.0, -1e-3, np.inf, np.nan])
 def test_the_sampling_period_must_be_finite_and_positive(dt):
-    """dt = 0, negative, inf or NaN: refused before sampling, naming dt."""
+    """A sampling period of 0, negative, inf or NaN is refused before sampling, naming dt."""
     with pytest.raises(InputError) as err:
         DiscreteStateSpace.from_continuous(A, B, C, D, dt)
     assert str(err.value) == f"sampling period dt must be finite and > 0 [s], got {dt}"
