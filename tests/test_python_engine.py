@@ -103,7 +103,7 @@ def test_progress_bar_on_a_terminal_counts_the_steps_and_clears(robot, monkeypat
     assert bar.mininterval == 0.25 and bar.leave is False
     shown = terminal.getvalue()
     assert "simulate force-pi:" in shown and "/50 [" in shown
-    assert shown.rstrip(" \r").endswith("\r") or shown.endswith("\r")  # the line is cleared
+    assert shown.endswith("\r")  # leave=False: the bar line is cleared at the end
 
 
 def test_a_run_with_friction_leaves_the_plant_as_built(robot):
