@@ -156,7 +156,7 @@ class RuleBase:
             # to 1e-9 m) are clamped silently.
             "tol": EXTRAPOLATION_TOLERANCE * span,
             "km1": (sizes - 1).astype(float),
-            "km2": sizes - 2, "strides": strides, "bits": bits, "bits_b": bits.astype(bool),
+            "km2": sizes - 2, "strides": strides, "bits": bits,
             "bits_f": bits.astype(float), "corner_off": bits @ strides,
             "product": self.tnorm == "product", "one": np.ones(1),
             "bits_q": np.hstack([np.zeros((bits.shape[0], 1)), bits]),
