@@ -19,9 +19,9 @@ def test_input_names_must_match_the_input_columns():
 
 
 def test_inputs_given_as_complex_numbers_are_refused_not_cut_to_their_real_part():
-    """A list of complex inputs fails its float conversion before any fit (no ComplexWarning)."""
+    """A list of complex inputs is refused by name before any fit (no ComplexWarning)."""
     x = np.random.default_rng(2).uniform(size=(50, 2))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(TypeError, match="complex"):
+        with pytest.raises(InputError, match="^inputs must be real numbers, got complex values$"):
             fit_consequents([[complex(a, 1.0), b] for a, b in x], x[:, :1], 3)

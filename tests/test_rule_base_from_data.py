@@ -54,10 +54,10 @@ def test_a_bad_partition_is_named_by_its_input_name():
 
 
 def test_inputs_given_as_complex_numbers_are_refused_not_cut_to_their_real_part():
-    """A list of complex inputs fails its float conversion at once (no ComplexWarning)."""
+    """A list of complex inputs is refused by name at once (no ComplexWarning)."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(TypeError, match="complex"):
+        with _raises(InputError, "inputs must be real numbers, got complex values"):
             RuleBase.from_data([[complex(a, 1.0), b] for a, b in _x()], 3)
 
 

@@ -96,17 +96,17 @@ def test_a_constant_output_is_named_by_its_output_name():
 
 
 def test_outputs_given_as_complex_numbers_are_refused_not_cut_to_their_real_part():
-    """A list of complex outputs or forces fails its float conversion before any fit.
+    """A list of complex outputs or forces is refused by name before any fit.
 
-    Converting later (a complex array handed on) would only warn (numpy's ComplexWarning) and
-    fit the real parts, silently.
+    A plain float conversion of a complex array would only warn (numpy's ComplexWarning) and
+    fit the real parts.
     """
     x, y = _data()
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(TypeError, match="complex"):
+        with pytest.raises(InputError, match="^output must be real numbers, got complex"):
             TSFuzzyModel.fit(x, [complex(v, 1.0) for v in y[:, 0]], (3, 3))
-        with pytest.raises(TypeError, match="complex"):
+        with pytest.raises(InputError, match="^forces must be real numbers, got complex"):
             BranchForceModels.fit(x, [[complex(v, 1.0) for v in row] for row in y], (3, 3))
 
 

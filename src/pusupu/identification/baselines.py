@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .exceptions import IdentificationError
-from .validation import as_matrix, check_pair
+from .validation import as_matrix, check_pair, real_array
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,7 +64,7 @@ class AffineModel:
         Raises:
             InputError: On a wrong number of inputs or NaN/inf.
         """
-        a = np.asarray(inputs, dtype=float)
+        a = real_array(inputs, "inputs")
         single = a.ndim == 1
         x = as_matrix(a[None] if single else a, "inputs", self.slopes.shape[0])
         y = self.intercept + x @ self.slopes

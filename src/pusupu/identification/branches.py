@@ -23,6 +23,7 @@ from .presets import FORCE_UNIT, PAPER_ALPHA
 from .rule_base import RuleBase
 from .storage import load_models, save_models
 from .ts_fuzzy import TSFuzzyModel, check_pose
+from .validation import real_array
 
 
 def default_output_names(m: int) -> tuple[str, ...]:
@@ -112,7 +113,7 @@ class BranchForceModels:
             InputError: On bad shapes or non-finite data.
             IdentificationError: On invalid settings or ill-posed data.
         """
-        f = np.asarray(forces, dtype=float)
+        f = real_array(forces, "forces")
         if f.ndim != 2:
             raise InputError(f"forces must have shape (N, m), got {f.shape}")
         m = f.shape[1]
@@ -171,7 +172,7 @@ class BranchForceModels:
             ExtrapolationWarning: If a pose is outside the training range (it is clamped).
             UncoveredInputWarning: If a pose fires no stored rule.
         """
-        x = np.asarray(poses, dtype=float)
+        x = real_array(poses, "poses")
         rb = self.rule_base
         if x.ndim == 1:
             check_pose(x, rb.n_inputs, rb.input_names)

@@ -16,7 +16,7 @@ from .membership import check_partitions, check_tnorm
 from .metrics import FitMetrics
 from .presets import DEFAULT_PARTITIONS
 from .rule_base import CONSTANT_INPUT_RTOL, RuleBase, default_input_names
-from .validation import as_matrix, check_pair
+from .validation import as_matrix, check_pair, real_array
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,7 +90,7 @@ def fit_consequents(inputs: object, outputs: object,
         UnderdeterminedWarning: If there are fewer samples than parameters (regularised).
     """
     start = time.perf_counter()
-    x = np.asarray(inputs, dtype=float)
+    x = real_array(inputs, "inputs")
     if x.ndim != 2:
         raise InputError(f"inputs must have shape (N, n), got {x.shape}")
     n = x.shape[1]

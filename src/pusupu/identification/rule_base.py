@@ -47,7 +47,7 @@ from .membership import (
     corner_memberships,
 )
 from .presets import POSE_INPUT_NAMES, POSE_INPUT_UNITS
-from .validation import as_matrix
+from .validation import as_matrix, real_array
 
 #: A training range at most this fraction of max(1, |min|, |max|) counts as constant.
 CONSTANT_INPUT_RTOL = 1e-12
@@ -195,7 +195,7 @@ class RuleBase:
         Warns:
             ConstantInputWarning: For each input constant in training (it is dropped).
         """
-        x = np.asarray(inputs, dtype=float)
+        x = real_array(inputs, "inputs")
         if x.ndim != 2:
             raise InputError(f"inputs must have shape (N, n), got {x.shape}")
         n = x.shape[1]

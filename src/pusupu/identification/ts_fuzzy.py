@@ -23,6 +23,7 @@ from .metrics import FitMetrics
 from .presets import PAPER_ALPHA
 from .rule_base import RuleBase
 from .storage import load_models, save_models
+from .validation import real_array
 
 
 def check_pose(x: np.ndarray, n: int, names: Sequence[str]) -> None:
@@ -106,7 +107,7 @@ class TSFuzzyModel:
             IdentificationError: On invalid settings or ill-posed data (see
                 :func:`~.fitting.fit_consequents`).
         """
-        y = np.asarray(output, dtype=float)
+        y = real_array(output, "output")
         if y.ndim != 1:
             raise InputError(f"output must have shape (N,), got {y.shape}")
         res = fit_consequents(inputs, y[:, None], partitions, method=method, tnorm=tnorm,
@@ -149,7 +150,7 @@ class TSFuzzyModel:
             ExtrapolationWarning: If an input is outside its training range (it is clamped).
             UncoveredInputWarning: If a sample fires no stored rule.
         """
-        x = np.asarray(inputs, dtype=float)
+        x = real_array(inputs, "inputs")
         rb = self.rule_base
         if x.ndim == 1:
             check_pose(x, rb.n_inputs, rb.input_names)

@@ -26,7 +26,7 @@ def as_matrix(array: object, what: str, n_columns: int | None = None,
         InputError: If the array is not 2-D, has the wrong number of columns, has no row, or
             holds NaN or inf (the message names the first bad sample and column).
     """
-    a = np.asarray(array, dtype=float)
+    a = real_array(array, what)
     expected = f"(N, {n_columns})" if n_columns is not None else "(N, n)"
     if a.ndim != 2 or (n_columns is not None and a.shape[1] != n_columns):
         raise InputError(f"{what} must have shape {expected}, got {a.shape}")
@@ -34,6 +34,35 @@ def as_matrix(array: object, what: str, n_columns: int | None = None,
         raise InputError(f"{what} must have at least one sample, got shape {a.shape}")
     check_finite(a, what, column_names)
     return a
+
+
+def real_array(array: object, what: str) -> np.ndarray:
+    """Return ``array`` as float64, refusing complex and non-numeric data by name.
+
+    NumPy's own float conversion drops an imaginary part with only a ``ComplexWarning``, and
+    fails on text or ragged lists with a bare ``TypeError``/``ValueError`` that does not say
+    which argument was wrong.
+
+    Args:
+        array: Array-like of any shape.
+        what: Name of the argument, used in messages (e.g. ``"poses"``).
+
+    Returns:
+        A float64 array of the same shape (the array itself when it already is float64).
+
+    Raises:
+        InputError: If the data are complex, or are not numbers.
+    """
+    try:
+        a = np.asarray(array)
+    except ValueError as exc:  # a ragged list
+        raise InputError(f"{what} must be an array of real numbers ({exc})") from None
+    if a.dtype.kind == "c":
+        raise InputError(f"{what} must be real numbers, got complex values")
+    try:
+        return a.astype(float, copy=False)
+    except (TypeError, ValueError) as exc:  # text, or objects that are not real numbers
+        raise InputError(f"{what} must be an array of real numbers ({exc})") from None
 
 
 def check_finite(a: np.ndarray, what: str, column_names: Sequence[str] | None) -> None:
