@@ -37,7 +37,8 @@ class AffineModel:
         turned back into input units. Collinear inputs get the minimum-norm slopes.
 
         Raises:
-            InputError: On bad shapes, NaN/inf or mismatched sample counts.
+            InputError: On bad shapes, NaN/inf, complex or non-numeric data, or mismatched
+                sample counts.
             IdentificationError: With fewer than n + 1 samples.
         """
         x = as_matrix(inputs, "inputs")
@@ -62,7 +63,7 @@ class AffineModel:
         """Outputs (N, m) for inputs (N, n), or (m,) for one input (n,).
 
         Raises:
-            InputError: On a wrong number of inputs or NaN/inf.
+            InputError: On a wrong number of inputs, NaN/inf, or complex or non-numeric data.
         """
         a = real_array(inputs, "inputs")
         single = a.ndim == 1

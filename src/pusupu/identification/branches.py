@@ -110,7 +110,7 @@ class BranchForceModels:
             The fitted models, with per-branch :attr:`train_metrics` and :attr:`fit_time_s`.
 
         Raises:
-            InputError: On bad shapes or non-finite data.
+            InputError: On bad shapes, non-finite, complex or non-numeric data.
             IdentificationError: On invalid settings or ill-posed data.
         """
         f = real_array(forces, "forces")
@@ -166,7 +166,7 @@ class BranchForceModels:
             Forces of shape (m,) for one pose, else (N, m), in output units.
 
         Raises:
-            InputError: On a bad shape or a non-finite input.
+            InputError: On a bad shape, or a non-finite, complex or non-numeric input.
 
         Warns:
             ExtrapolationWarning: If a pose is outside the training range (it is clamped).

@@ -81,7 +81,8 @@ def fit_consequents(inputs: object, outputs: object,
         The fit result.
 
     Raises:
-        InputError: On bad shapes, NaN/inf or mismatched sample counts.
+        InputError: On bad shapes, NaN/inf, complex or non-numeric data, or mismatched
+            sample counts.
         IdentificationError: On invalid settings, a constant output, all inputs constant, or
             fewer samples than parameters with ``method="ls", lam=0``.
 

@@ -188,7 +188,8 @@ class RuleBase:
             The rule base.
 
         Raises:
-            InputError: If ``inputs`` has a bad shape or non-finite entries.
+            InputError: If ``inputs`` has a bad shape, or non-finite, complex or non-numeric
+                entries.
             IdentificationError: If a partition or the t-norm is invalid, or every input is
                 constant.
 
@@ -395,7 +396,8 @@ class RuleBase:
             The inputs as float64 of shape (N, n).
 
         Raises:
-            InputError: On a bad shape or a non-finite entry (naming sample and input).
+            InputError: On a bad shape, a non-finite entry (naming sample and input), or
+                complex or non-numeric data.
         """
         return as_matrix(inputs, "inputs", self.n_inputs, self.input_names)
 

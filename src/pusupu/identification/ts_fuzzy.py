@@ -103,7 +103,7 @@ class TSFuzzyModel:
             The fitted model, with :attr:`train_metrics`.
 
         Raises:
-            InputError: On bad shapes or non-finite data.
+            InputError: On bad shapes, non-finite, complex or non-numeric data.
             IdentificationError: On invalid settings or ill-posed data (see
                 :func:`~.fitting.fit_consequents`).
         """
@@ -144,7 +144,7 @@ class TSFuzzyModel:
             A float for one input, else an array of shape (N,), in output units.
 
         Raises:
-            InputError: On a bad shape or a non-finite input.
+            InputError: On a bad shape, or a non-finite, complex or non-numeric input.
 
         Warns:
             ExtrapolationWarning: If an input is outside its training range (it is clamped).

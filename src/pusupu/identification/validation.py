@@ -23,8 +23,9 @@ def as_matrix(array: object, what: str, n_columns: int | None = None,
         A float64 array of shape (N, n_columns) (a view when no conversion is needed).
 
     Raises:
-        InputError: If the array is not 2-D, has the wrong number of columns, has no row, or
-            holds NaN or inf (the message names the first bad sample and column).
+        InputError: If the array is complex or not numbers (see :func:`real_array`), is not
+            2-D, has the wrong number of columns, has no row, or holds NaN or inf (the message
+            names the first bad sample and column).
     """
     a = real_array(array, what)
     expected = f"(N, {n_columns})" if n_columns is not None else "(N, n)"
