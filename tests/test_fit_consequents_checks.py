@@ -1,8 +1,8 @@
 """fit_consequents called directly: its own refusals word for word, their order, the thresholds.
 
 The model classes check most settings before they reach ``fit_consequents``, so these checks
-are only seen by a caller of the shared pipeline itself (as the claim map's and the sweep's
-fits are). Expected texts are the documented messages; thresholds come from
+are only seen by a caller of the shared pipeline itself (it is public in
+``pusupu.identification.fitting``). Expected texts are the documented messages; thresholds come from
 ``CONSTANT_INPUT_RTOL`` and the rule-base sizes the result reports.
 """
 
