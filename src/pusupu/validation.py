@@ -18,11 +18,18 @@ def as_batch(value: object, width: int, name: str) -> tuple[np.ndarray, bool]:
         name: Argument name quoted in errors.
 
     Raises:
-        InputError: Wrong shape, or a NaN/inf entry (the message names the sample and column).
+        InputError: Complex or non-numeric data, wrong shape, or a NaN/inf entry (the message
+            names the sample and column).
     """
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+        arr = np.asarray(value)
+    except ValueError as exc:  # a ragged list
+        raise InputError(f"{name}: cannot convert to a float array ({exc})") from exc
+    if arr.dtype.kind == "c":  # a float conversion would keep the real part, only warning
+        raise InputError(f"{name}: complex values; expected real numbers")
+    try:
+        arr = arr.astype(float, copy=False)
+    except (TypeError, ValueError) as exc:  # text, None, objects that are not numbers
         raise InputError(f"{name}: cannot convert to a float array ({exc})") from exc
     given_shape = arr.shape
     single = arr.ndim == 1
