@@ -16,8 +16,9 @@ RANKS = {
     "robot": 1, "kinematics": 1, "urdf": 1, "trajectory": 1, "trajectory_file": 1,
     "dynamics": 2, "identification": 2,
     "force_data": 3, "force_models": 3, "actuators": 3, "controllers": 3, "workspace": 3,
+    "peers": 3,
     "simulation": 4,
-    "studies": 5, "sweep": 5, "visualization": 5, "peers": 5,
+    "studies": 5, "sweep": 5, "visualization": 5,
     "report": 6, "bench": 6,
     "cli": 7,
 }

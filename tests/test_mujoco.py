@@ -12,16 +12,15 @@ from conftest import random_states
 from pusupu.dynamics import KaneModel, PlatformWrench
 from pusupu.errors import EngineMismatchError, InputError, ParameterError
 from pusupu.peers.mujoco import (  # MuJoCo is in the test extra: never skip these in CI
-    CheckTolerances,
     MujocoPlant,
-    MujocoServoLoop,
     MujocoSettings,
     compare_bodies,
-    loop_differences,
-    simulate_mujoco,
 )
 from pusupu.robot import TREE_JOINTS, Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
+from pusupu.simulation.engines.python import ClosedLoop
+from pusupu.simulation.plants import MujocoLoopPlant, make_plant
+from pusupu.studies.cross_engine import CheckTolerances, loop_differences
 from pusupu.urdf import write_description
 
 #: Mass matrix [kg, kg m, kg m^2] and bias forces [N, N m] against Pinocchio's tree (measured
@@ -59,7 +58,12 @@ def mechanism(robot):
 @pytest.fixture(scope="module")
 def runs(robot):
     s = SimulationSettings(controller="force-pi", duration=1.0)
-    return simulate_mujoco(robot, s), simulate(robot, s)
+    return _on_mujoco(robot, s), simulate(robot, s)
+
+
+def _on_mujoco(robot, s: SimulationSettings, mujoco_settings=None):
+    """The same run with MuJoCo as the plant (the one loop, the Python engine)."""
+    return simulate(robot, dataclasses.replace(s, plant="mujoco"), plant_settings=mujoco_settings)
 
 
 def _pin_order(x, indices):
@@ -180,8 +184,7 @@ def test_closed_loop_run_agrees_with_the_project_plant(runs):
 def test_default_solref_opens_the_loops(robot, runs):
     """MuJoCo's default closure softness (solref 0.02 1) lets the loops open by ~0.4 mm."""
     soft = MujocoSettings(solref=(0.02, 1.0), solimp=(0.9, 0.95, 0.001))
-    run = simulate_mujoco(robot, SimulationSettings(controller="force-pi", duration=0.2),
-                          mujoco_settings=soft)
+    run = _on_mujoco(robot, SimulationSettings(controller="force-pi", duration=0.2), soft)
     assert 1e-4 < np.max(run.closure_residual) < 1e-3
     assert np.max(runs[0].closure_residual) < 1e-2 * np.max(run.closure_residual)
 
@@ -195,14 +198,16 @@ def test_refsafe_floor_on_the_time_constant():
 
 def test_servo_loop_keeps_the_plant_state(robot):
     """Stepping the loop advances MuJoCo's state and the recorded sliders follow the reference."""
-    sc = build_scenario(robot, SimulationSettings(controller="force-pi", duration=0.05))
-    loop = MujocoServoLoop(sc)
-    q0, _ = loop.plant.tree_state()
+    sc = build_scenario(robot, SimulationSettings(controller="force-pi", duration=0.05,
+                                                  plant="mujoco"))
+    loop = ClosedLoop(sc)
+    assert isinstance(loop.plant, MujocoLoopPlant)
+    q0, _ = loop.plant.mujoco.tree_state()
     for _ in range(sc.n_steps):
         loop.step()
     out = loop.output()
     assert loop.k == sc.n_steps == 50 and out.t.size == sc.n_records
-    assert not np.array_equal(loop.plant.tree_state()[0], q0)
+    assert not np.array_equal(loop.plant.mujoco.tree_state()[0], q0)
     assert np.max(np.abs(out.sliders[:, :5] - sc.slider_ref_all[::sc.record_every, :5])) < 1e-4
 
 
@@ -225,7 +230,7 @@ def test_bad_settings_name_the_field(kwargs, field):
 def test_any_scenario_runs_on_the_mujoco_plant(robot, kwargs):
     """The fuzzy-PI and the delayed Smith-predicted loop run on MuJoCo as on the project plant."""
     s = SimulationSettings(duration=0.3, **kwargs)
-    theirs, ours = simulate_mujoco(robot, s), simulate(robot, s)
+    theirs, ours = _on_mujoco(robot, s), simulate(robot, s)
     d = loop_differences(theirs, ours)
     assert d["slider"] < LOOP.slider and d["position"] < LOOP.position
     assert d["angle"] < LOOP.angle and d["internal"] < LOOP.internal
@@ -236,7 +241,7 @@ def test_timestep_must_be_the_control_period(robot):
     """A MuJoCo step other than the scenario's dt is refused, naming both."""
     sc = build_scenario(robot, SimulationSettings(controller="force-pi", duration=0.01))
     with pytest.raises(InputError, match="timestep"):
-        MujocoServoLoop(sc, MujocoSettings(timestep=2e-3))
+        make_plant(sc, "mujoco", MujocoSettings(timestep=2e-3))
 
 
 def test_check_command_json(capsys):

@@ -205,7 +205,7 @@ def _check(args: argparse.Namespace) -> int:
 
 
 def _check_mujoco(args: argparse.Namespace) -> int:
-    from .peers.mujoco import cross_engine_check
+    from .studies.cross_engine import cross_engine_check
 
     res = cross_engine_check(_robot(args), samples=args.samples, seed=args.seed)
     if args.json:
@@ -253,10 +253,11 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
     for name in ("dt", "duration", "trajectory", "force_entry", "speed_feedforward",
                  "inertia_feedforward", "reading", "speed_scale", "amplitude_scale",
                  "sensor_bandwidth", "sensor_bias", "sensor_quantum", "force_noise", "seed",
-                 "friction_viscous", "friction_coulomb", "friction_speed"):
+                 "friction_viscous", "friction_coulomb", "friction_speed", "plant"):
         _setting(p, name)
-    p.add_argument("--engine", default=DEFAULT_ENGINE, choices=ENGINES,
-                   help=f"closed-loop engine (default {DEFAULT_ENGINE})")
+    p.add_argument("--engine", default=None, choices=ENGINES,
+                   help=f"closed-loop engine (default {DEFAULT_ENGINE} for the pinocchio plant, "
+                   f"python for the others; core has no mujoco plant)")
     _out(p)
     _json_flag(p, "print JSON metrics")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -283,11 +284,13 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     _setting(p, "delay_preview")
 
 
-@command("simulate", "one closed-loop run (hybrid force/position control, Pinocchio plant)",
+@command("simulate", "one closed-loop run (hybrid force/position control; Pinocchio or MuJoCo "
+         "plant)",
          _simulate_args)
 def _simulate(args: argparse.Namespace) -> int:
     from .report.figures import RUN_FIGURES, run_figures
     from .simulation import SimulationResult, run_metrics, simulate
+    from .simulation.engines import resolve_engine
 
     robot = _robot(args)
     settings = _settings(args)
@@ -316,7 +319,8 @@ def _simulate(args: argparse.Namespace) -> int:
         _print_json(data)
         return 0
     print(f"{settings.controller}: {res.t[-1]:.2f} s simulated in {res.wall_s:.2f} s "
-          f"(real-time factor {res.realtime_factor:.1f}, {args.engine} engine)")
+          f"(real-time factor {res.realtime_factor:.1f}, "
+          f"{resolve_engine(args.engine, settings.plant)} engine, {settings.plant} plant)")
     print("  E per branch [N]: " + ", ".join(f"{e:.3f}" for e in m.E))
     print(f"  peak internal force {m.peak_internal_force:.2f} N, peak |F| {m.peak_force:.1f} N")
     print(f"  max slider error (branches 1-5) {1e3 * m.max_position_error:.3f} mm, max closure "
@@ -547,7 +551,7 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
                    "when it holds only an earlier report; default: reproduction)")
     _force(p)
     p.add_argument("--quick", action="store_true", help="short smoke version (1 s runs)")
-    p.add_argument("--engine", default=DEFAULT_ENGINE, choices=ENGINES,
+    p.add_argument("--engine", default=None, choices=ENGINES,
                    help=f"closed-loop engine (default {DEFAULT_ENGINE})")
     _setting(p, "trajectory", help="desired path of the closed-loop stages (controllers, delay, "
              "claim map): a shipped trajectory or a TOML/CSV file")

@@ -31,6 +31,10 @@ FORCE_ENTRIES = ("feedforward", "current")
 #: Closed-loop engines: the compiled core and the Python reference.
 ENGINES = ("core", "python")
 
+#: Plants of the closed loop: Pinocchio's constrained dynamics (the reference, also built into
+#: the compiled engine) and MuJoCo's soft closures (the Python engine only; ``mujoco`` extra).
+PLANTS = ("pinocchio", "mujoco")
+
 #: Table formats of a sweep.
 TABLE_FORMATS = ("parquet", "csv")
 
@@ -41,5 +45,6 @@ SWEEP_EVALUATIONS = ("simulation", "workspace", "claim")
 #: The viewer's force-arrow groups: each force's deviation from theory, or the total forces.
 ARROW_MODES = ("deviation", "total")
 
-#: The engine every study and :func:`pusupu.simulate` use unless told otherwise.
+#: The engine every study and :func:`pusupu.simulate` use unless told otherwise, for a plant the
+#: compiled engine has (the Python engine for the others).
 DEFAULT_ENGINE = "core"

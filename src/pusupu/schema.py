@@ -27,6 +27,7 @@ from .options import (
     CONTROLLERS,
     DELAY_INITIAL,
     FORCE_ENTRIES,
+    PLANTS,
     READINGS,
     TRAJECTORIES,
     TRAJECTORY_FILE_PATTERN,
@@ -325,6 +326,8 @@ SETTINGS: dict[str, Option] = options_table(
            "as long)", minimum=0.0, strict=True, maximum=100.0),
     Option("amplitude_scale", float, 1.0, "-", "trajectory amplitude factor about the home "
            "pose", minimum=0.0, strict=True, maximum=100.0),
+    Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
+           "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
 )
 
 #: A Dask scheduler address (``pusupu sweep --scheduler``): scheme://host:port, port 1-65535.

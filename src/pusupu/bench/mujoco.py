@@ -4,8 +4,9 @@
 the project's own servo law (:class:`~pusupu.actuators.ActuatorBank`: five PMSM position servos
 and the force-commanded branch 6 with its force PI) computed in Python, its forces put in
 ``qfrc_applied``, one ``mj_step``, the actuator update
-(:class:`pusupu.peers.mujoco.MujocoServoLoop` on the project's scenario, timed step by step
-without the set-up). ``mujoco_bare_step_us`` is ``mj_step`` alone on the loaded mechanism.
+(the one closed loop, :class:`pusupu.simulation.engines.python.ClosedLoop`, on the MuJoCo
+plant of the project's scenario, timed step by step without the set-up).
+``mujoco_bare_step_us`` is ``mj_step`` alone on the loaded mechanism.
 ``sim_over_mujoco`` is the project's :func:`~pusupu.simulation.simulate` per 1 ms step (its whole
 wall time over the steps, as :mod:`pusupu.bench.simulation` reports it; here
 ``sim_1s_us_per_step``, the same 1 s force-PI run) over ``mujoco_step_us``, both measured in
@@ -20,6 +21,7 @@ reported.
 
 from __future__ import annotations
 
+import dataclasses
 import statistics
 import time
 
@@ -38,11 +40,11 @@ BARE_CLOSURE_MAX = 1e-5
 
 def _servo_step_us(robot, settings: SimulationSettings, steps: int, repeat: int) -> float:
     """Median time of one servo + ``mj_step`` period over fresh runs of ``steps`` steps [us]."""
-    from pusupu.peers.mujoco import MujocoServoLoop
+    from pusupu.simulation.engines.python import ClosedLoop
 
     times = []
     for _ in range(repeat):
-        loop = MujocoServoLoop(build_scenario(robot, settings))
+        loop = ClosedLoop(build_scenario(robot, dataclasses.replace(settings, plant="mujoco")))
         t0 = time.perf_counter()
         for _ in range(steps):
             loop.step()
@@ -69,7 +71,7 @@ def _bare_step_us(robot, repeat: int, number: int) -> float:
 def run(quick: bool = False) -> dict[str, float]:
     """Time the MuJoCo anchor and the project's step in the same run; returns us and ratios."""
     try:
-        from pusupu.peers.mujoco import CheckTolerances, loop_differences, simulate_mujoco
+        from pusupu.studies.cross_engine import CheckTolerances, loop_differences
     except MissingDependencyError:
         return {"mujoco_available": 0.0}
     robot = load_robot()
@@ -79,7 +81,8 @@ def run(quick: bool = False) -> dict[str, float]:
     repeat = 3 if quick else 7
 
     ours = simulate(robot, s)
-    theirs = simulate_mujoco(robot, s)
+    on_mujoco = dataclasses.replace(s, plant="mujoco")
+    theirs = simulate(robot, on_mujoco)
     tol = CheckTolerances()
     d = loop_differences(theirs, ours)
     assert theirs.completed and ours.completed
@@ -88,7 +91,7 @@ def run(quick: bool = False) -> dict[str, float]:
 
     rounds = 1 if quick else 3
     walls = [simulate(robot, s).wall_s for _ in range(rounds)]
-    mj_walls = [simulate_mujoco(robot, s).wall_s for _ in range(rounds)]
+    mj_walls = [simulate(robot, on_mujoco).wall_s for _ in range(rounds)]
     out: dict[str, float] = {"mujoco_available": 1.0,
                              "mujoco_loop_slider_error_m": d["slider"],
                              "mujoco_loop_internal_error_N": d["internal"]}

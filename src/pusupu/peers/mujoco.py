@@ -7,7 +7,7 @@ depend on the configuration the model is compiled in. The reflected rotor inerti
 J (2 pi / lead)^2 is the slider joints' ``armature``. Every body's mass, centre of mass and
 inertia is checked against Pinocchio's when the model is built.
 
-Three uses:
+Two uses:
 
 * **Inverse dynamics from MuJoCo's own quantities** (:meth:`MujocoPlant.inverse_dynamics`):
   the tree's generalised force :math:`\tau = M a + b` from MuJoCo's mass matrix and bias
@@ -16,13 +16,14 @@ Three uses:
   null-space basis from an SVD of MuJoCo's :math:`J_c` turned into task-rate coordinates by
   MuJoCo's platform Jacobian. It returns the same :class:`~pusupu.dynamics.InverseDynamicsResult`
   as the Kane and Pinocchio models (G = J_H^T, the same F').
-* **A plant for the project's closed loop** (:class:`MujocoServoLoop`, :func:`run_scenario`,
-  :func:`simulate_mujoco`): the project's own :class:`~pusupu.simulation.Scenario` run by the
-  reference engine's loop with MuJoCo as the plant: the same linearly implicit servo step
-  (the servo damping dt G in the slider armature, f0 - G v applied), written the way a MuJoCo
-  user would: the servo law in Python around ``mj_step``. MuJoCo's closures are soft
-  (``solref``, ``solimp``); Pinocchio's are rigid with Baumgarte stabilisation.
-* **The cross-engine figures** (:func:`cross_engine_check`, ``pusupu check --engine mujoco``).
+* **A plant for the project's closed loop**: the state, step, slider and closure accessors that
+  :class:`pusupu.simulation.plants.MujocoLoopPlant` drives, so the one closed loop
+  (:mod:`pusupu.simulation.engines.python`) runs every controller option on MuJoCo
+  (``SimulationSettings(plant="mujoco")``). MuJoCo's closures are soft (``solref``,
+  ``solimp``); Pinocchio's are rigid with Baumgarte stabilisation.
+
+The cross-engine figures (``pusupu check --engine mujoco``) are a study:
+:mod:`pusupu.studies.cross_engine`.
 
 Every ``mujoco.`` call of pusupu is in this module (as mink keeps them in one file).
 """
@@ -33,9 +34,8 @@ import dataclasses
 import functools
 import json
 import math
-import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -54,31 +54,15 @@ except ImportError as exc:  # pragma: no cover - depends on the environment
     raise MissingDependencyError("pusupu.peers.mujoco needs MuJoCo: pip install -e '.[mujoco]'"
                                  ) from exc
 
-from ..actuators import ActuatorBank
-from ..controllers.delay import DelayLine
 from ..dynamics.base import (
     InverseDynamicsModel,
     InverseDynamicsResult,
     PlatformWrench,
     min_norm_solution,
 )
-from ..dynamics.kane import KaneModel
 from ..dynamics.pinocchio_model import PLATFORM_JOINT, PinocchioModel
-from ..identification import TSFuzzyModel
 from ..kinematics import euler_rate_matrix, middle_pose
 from ..robot import LEG_COUNT, MIDDLE_JOINTS, SLIDER_JOINTS, TREE_JOINTS, Robot
-from ..simulation import (
-    Scenario,
-    SimulationResult,
-    SimulationSettings,
-    build_scenario,
-    simulate,
-)
-from ..simulation.engines.python import branch6_controller
-from ..simulation.recording import Divergence, EngineOutput, Recorder
-from ..simulation.run import assemble, describe
-from ..simulation.scenario import Feedback
-from ..trajectory import random_states, reference_trajectory
 from ..urdf import closures, urdf_text
 from ..validation import as_batch
 
@@ -335,6 +319,10 @@ class MujocoPlant(InverseDynamicsModel):
         """One ``mj_step`` (semi-implicit Euler of length ``settings.timestep``)."""
         mujoco.mj_step(self.model, self.data)
 
+    def forward(self) -> None:
+        """``mj_forward``: positions, closure sites and forces of the current state."""
+        mujoco.mj_forward(self.model, self.data)
+
     def unstable(self) -> bool:
         """True once MuJoCo flagged a bad acceleration, position or velocity (NaN, huge)."""
         w = self.data.warning
@@ -354,6 +342,10 @@ class MujocoPlant(InverseDynamicsModel):
     def sliders(self) -> np.ndarray:
         """Slider positions (6,) [m]."""
         return np.array(self.data.qpos[self.slider_qpos])
+
+    def slider_velocities(self) -> np.ndarray:
+        """Slider velocities (6,) [m/s]."""
+        return np.array(self.data.qvel[self.slider_dof])
 
     def pose(self) -> np.ndarray:
         """Platform pose (x, y, z [m], alpha, beta [rad]) from the middle branch's joints."""
@@ -513,374 +505,3 @@ def compare_bodies(plant: MujocoPlant, pm: PinocchioModel, tol: float = 1e-9) ->
                     f"{np.diag(b.inertia)}", body=body, quantity=quantity, error=err)
             worst[quantity] = max(worst[quantity], err)
     return BodyComparison(bodies=len(TREE_JOINTS), **worst)
-
-
-# --------------------------------------------------------------------------- closed loop
-class MujocoServoLoop:
-    """A closed-loop :class:`~pusupu.simulation.Scenario` on the MuJoCo plant, step by step.
-
-    The same loop as the Python reference engine (:mod:`pusupu.simulation.engines.python`),
-    with the plant replaced: the same scenario (desired signals, servo/actuator matrices and
-    state, branch-6 law, delay, Smith predictor, feedback), the servos fused in
-    :class:`~pusupu.actuators.ActuatorBank` with the implicit servo damping dt G in the slider
-    armature (the scenario plant's armature: rotor inertia plus dt G), :math:`f_0 - G v` put in
-    ``qfrc_applied`` and one ``mj_step`` per control period: the servo law in Python around
-    MuJoCo's step, as a MuJoCo user would write it.
-
-    Args:
-        sc: The scenario (:func:`pusupu.simulation.build_scenario`).
-        settings: MuJoCo set-up; its timestep must equal ``sc.dt`` (default:
-            :class:`MujocoSettings` at that step).
-
-    Attributes:
-        scenario: The scenario.
-        plant: The MuJoCo plant.
-        k: Steps taken.
-    """
-
-    def __init__(self, sc: Scenario, settings: MujocoSettings | None = None):
-        mj = settings if settings is not None else MujocoSettings(timestep=sc.dt)
-        if mj.timestep != sc.dt:
-            raise InputError(f"MujocoSettings.timestep ({mj.timestep} s) must equal the control "
-                             f"period dt ({sc.dt} s)")
-        self.scenario = sc
-        pm = sc.plant.model
-        self.plant = MujocoPlant(pm.robot, mj)
-        self.plant.set_slider_armature(pm.slider_armature)
-        self.plant.set_state(sc.plant.q0[pm.tree_q_indices], sc.plant.v0[pm.tree_v_indices])
-        b6 = sc.branch6
-        self._act = ActuatorBank.from_matrices(sc.actuators, sc.actuator_state)
-        self._gain_v = self._act.velocity_gain
-        self._m_rot_dt = sc.plant.rotor_inertia / sc.dt
-        self._ctl = branch6_controller(sc)  # the reference engine's own (PI, Smith)
-        self._line = (DelayLine(b6.delay.samples * sc.dt, sc.dt, initial=b6.delay.initial,
-                                rounding="nearest") if b6.delay is not None else None)
-        self.k = 0
-        self._forces = sc.initial_forces.copy()
-        self._currents = self._forces / sc.actuators.force_per_amp
-        self._cmd = float(sc.initial_forces[5])
-        self._rec = Recorder(sc.n_records)
-        mujoco.mj_forward(self.plant.model, self.plant.data)
-        self._rec.add(0.0, self.plant.pose(), self.plant.sliders(), self._forces, self._cmd,
-                      self._currents, self.plant.closure_gap())
-
-    def step(self) -> None:
-        """Advance one control period and record when it is a recording instant.
-
-        Raises:
-            Divergence: A non-finite state, a force, current or closure gap past its bound,
-                or a state MuJoCo flagged as bad (the engine-internal signal).
-        """
-        sc, pl, d = self.scenario, self.plant, self.plant.data
-        b6, rec = sc.branch6, self._rec
-        k, k1 = self.k, self.k + 1
-        sl = d.qpos[pl.slider_qpos]
-        vs = d.qvel[pl.slider_dof]
-        # Branch 6: force controller (feedback measured at the start of the step).
-        if b6.tables is not None:
-            pose = pl.pose()
-            fb, clamped, uncovered = b6.tables.evaluate(pose)
-            if clamped:
-                rec.clamped(b6.tables.excess(pose))
-            if uncovered:
-                rec.uncovered_steps += 1
-        elif b6.model_fn is not None:
-            fb = float(b6.model_fn(pl.pose()))
-        else:
-            fb = self._forces[5] + b6.noise[k]
-        ff = b6.feedforward
-        u = self._ctl.step(b6.reference[k1], fb, None if ff is None else ff[k1])
-        cmd = float(u) + b6.offset + b6.inertia[k1]
-        cmd += b6.excitation[k1]
-        self._cmd = float(self._line.push(cmd)) if self._line is not None else cmd
-        speed = sc.speed_ref
-        f0 = self._act.prepare(sc.slider_ref[k1], sl[:5], self._cmd,
-                               speed[k1] if speed is not None else None)
-        d.qfrc_applied[pl.slider_dof] = f0 - self._gain_v * vs
-        mujoco.mj_step(pl.model, d)
-        vs_new = d.qvel[pl.slider_dof]
-        f_em, self._currents = self._act.commit(vs_new)
-        self._forces = f_em - self._m_rot_dt * (vs_new - vs)
-        self.k = k1
-        t1 = k1 * sc.dt
-        fmax = float(np.abs(self._forces).max())
-        if not np.isfinite(fmax):  # MuJoCo's auto-reset is off: a bad state gives NaN
-            raise Divergence(t1, "state", np.nan, -1)
-        if fmax > sc.max_force_n:
-            raise Divergence(t1, "force", fmax, int(np.argmax(np.abs(self._forces))))
-        imax = float(np.abs(self._currents).max())
-        if imax > sc.max_current_a:
-            raise Divergence(t1, "current", imax, int(np.argmax(np.abs(self._currents))))
-        if k1 % sc.record_every == 0:
-            if pl.unstable():
-                raise Divergence(t1, "state", np.nan, -1)
-            gap = pl.closure_gap()
-            if gap > sc.max_closure_m:
-                raise Divergence(t1, "closure_residual", gap, -1)
-            rec.add(t1, pl.pose(), pl.sliders(), self._forces, self._cmd, self._currents, gap)
-
-    def output(self, divergence: Divergence | None = None) -> EngineOutput:
-        """The samples recorded so far, and what stopped the run (``None``: nothing)."""
-        return self._rec.output(divergence)
-
-
-def run_scenario(sc: Scenario, progress: bool = False,
-                 settings: MujocoSettings | None = None) -> EngineOutput:
-    """Run a scenario on the MuJoCo plant (an engine: ``(Scenario, progress) -> EngineOutput``).
-
-    Args:
-        sc: The scenario.
-        progress: Ignored (no progress bar).
-        settings: MuJoCo set-up (default: :class:`MujocoSettings` at ``sc.dt``).
-
-    Returns:
-        The recorded signals, and the divergence that stopped the run (if any).
-    """
-    loop = MujocoServoLoop(sc, settings)
-    try:
-        while loop.k < sc.n_steps:
-            loop.step()
-    except Divergence as div:
-        return loop.output(div)
-    except Exception as exc:  # any other failure inside the loop: keep what was computed
-        return loop.output(Divergence((loop.k + 1) * sc.dt, "exception", np.nan, -1,
-                                      f"{type(exc).__name__}: {exc}"))
-    return loop.output(None)
-
-
-def simulate_mujoco(robot: Robot, settings: SimulationSettings | None = None,
-                    branch6_model: Feedback | TSFuzzyModel | None = None,
-                    mujoco_settings: MujocoSettings | None = None, *,
-                    plant_robot: Robot | None = None) -> SimulationResult:
-    """Run one closed-loop scenario on the MuJoCo plant, as :func:`pusupu.simulate` does.
-
-    The scenario is the project's own (:func:`pusupu.simulation.build_scenario`, the same
-    arguments as :func:`~pusupu.simulation.simulate`); only the plant differs.
-
-    Args:
-        robot: The robot.
-        settings: Options (defaults: fuzzy-PI, 1 ms, the 7 s reference trajectory).
-        branch6_model: For ``fuzzy-pi``: the branch-6 model (``None``: the default T–S model).
-        mujoco_settings: MuJoCo set-up (default: the stiff closures at ``settings.dt``).
-        plant_robot: The robot the plant is built from, when it differs from ``robot``.
-
-    Returns:
-        The recorded result (``wall_s`` covers building and running, as for ``simulate``).
-
-    Raises:
-        DivergenceError: As :func:`~pusupu.simulation.simulate`, with the partial result.
-    """
-    wall0 = time.perf_counter()
-    sc = build_scenario(robot, settings, branch6_model, plant_robot=plant_robot)
-    out = run_scenario(sc, False, mujoco_settings)
-    result = assemble(sc, out, time.perf_counter() - wall0)
-    if out.divergence is not None:
-        msg, quantity = describe(sc, out.divergence)
-        raise DivergenceError(f"MuJoCo plant: {msg}", time=out.divergence.time,
-                              quantity=quantity, partial=result)
-    return result
-
-
-# --------------------------------------------------------------------------- cross-engine check
-@dataclass(frozen=True)
-class CheckTolerances:
-    """Bounds of :func:`cross_engine_check` (the tests use the same values).
-
-    The closed-loop bounds are measured differences times a margin of 3-5 (docs/dynamics.md): on
-    the 1 s force-PI reference run (MuJoCo 4.0.1, 2026-12-16) MuJoCo with the stiff closures and
-    the project's plant differ by 2.0e-8 m on the sliders, 5.2e-7 m on the platform position,
-    2.9e-7 rad on alpha / beta and 0.078 N on the internal force, the latter at t = 0.01 s while
-    MuJoCo's soft closures take up the load (8.0e-5 N after 0.1 s); the engines' closures
-    differ (MuJoCo's open by 4.2e-7 m, Pinocchio's Baumgarte-held ones by 2.8e-9 m).
-
-    Attributes:
-        body: Relative body mass / inertia, and CoM [m].
-        tree: Mass matrix [kg, kg m, kg m^2] and bias forces [N, N m] against Pinocchio.
-        force: Inverse-dynamics u* against Kane and closure forces against Pinocchio [N].
-        slider: Closed-loop slider positions [m].
-        position: Closed-loop platform position [m].
-        angle: Closed-loop platform angles alpha, beta [rad].
-        internal: Closed-loop internal force n . F [N].
-        internal_settled: The same after the first :data:`SETTLE_S` [N].
-    """
-
-    body: float = 1e-9
-    tree: float = 1e-8
-    force: float = 1e-7
-    slider: float = 1e-7
-    position: float = 2e-6
-    angle: float = 1e-6
-    internal: float = 0.3
-    internal_settled: float = 5e-4
-
-    def to_dict(self) -> dict:
-        """Plain dict (JSON-serialisable)."""
-        return dataclasses.asdict(self)
-
-
-@dataclass(frozen=True)
-class MujocoCheck:
-    """MuJoCo against Kane and Pinocchio: the figures of ``pusupu check --engine mujoco``.
-
-    Attributes:
-        mujoco_version: MuJoCo library version.
-        settings: The MuJoCo set-up.
-        tolerances: The bounds ``ok`` is judged against.
-        bodies: Body comparison with Pinocchio (largest differences).
-        tree_states: Random tree states of the mass-matrix / bias comparison.
-        mass_matrix_error: Largest |M_mujoco - M_pinocchio| [kg, kg m, kg m^2].
-        bias_error: Largest |b_mujoco - b_pinocchio| [N, N m].
-        closure_jacobian_error: Largest |J_c mujoco - J_c pinocchio| [m/rad, -].
-        id_samples: States of the inverse-dynamics comparison (reference trajectory + random).
-        id_force_error: Largest |u*_mujoco - u*_kane| [N].
-        id_rel_force_error: The same over max |u*| [-].
-        id_closure_force_error: Largest |lambda_mujoco - lambda_pinocchio| [N].
-        max_force: Largest |u*| of those states [N].
-        loop_duration: Simulated time of the closed-loop comparison [s].
-        loop_slider_error: Largest slider-position difference MuJoCo vs project plant [m].
-        loop_position_error: Largest platform-position difference [m].
-        loop_angle_error: Largest alpha / beta difference [rad].
-        loop_internal_error: Largest internal-force difference [N].
-        loop_internal_settled_error: The same after the first :data:`SETTLE_S` [N].
-        loop_closure_mujoco: Largest closure gap of the MuJoCo run [m].
-        loop_closure_pinocchio: Largest closure gap of the project's run [m].
-        ok: Every figure within its tolerance.
-    """
-
-    mujoco_version: str
-    settings: MujocoSettings
-    tolerances: CheckTolerances
-    bodies: BodyComparison
-    tree_states: int
-    mass_matrix_error: float
-    bias_error: float
-    closure_jacobian_error: float
-    id_samples: int
-    id_force_error: float
-    id_rel_force_error: float
-    id_closure_force_error: float
-    max_force: float
-    loop_duration: float
-    loop_slider_error: float
-    loop_position_error: float
-    loop_angle_error: float
-    loop_internal_error: float
-    loop_internal_settled_error: float
-    loop_closure_mujoco: float
-    loop_closure_pinocchio: float
-    ok: bool = field(default=False)
-
-    def to_dict(self) -> dict:
-        """Plain dict (JSON-serialisable), stable keys."""
-        return dataclasses.asdict(self)
-
-
-#: Time after which MuJoCo's soft closures have settled under the load of the start [s].
-SETTLE_S = 0.1
-
-
-def loop_differences(a: SimulationResult, b: SimulationResult) -> dict[str, float]:
-    """Largest differences of two recorded runs on the same time grid.
-
-    Returns:
-        ``slider`` [m], ``position`` [m], ``angle`` [rad] (alpha, beta), ``internal`` [N]
-        (the internal-force component n . F of the screw forces, n along the desired path),
-        and ``internal_settled`` [N], the same from :data:`SETTLE_S` on (0 for a shorter run).
-    """
-    if a.t.shape != b.t.shape or np.max(np.abs(a.t - b.t)) > 1e-12:
-        raise InputError(f"the runs are not on the same time grid ({a.t.size} and {b.t.size} "
-                         f"samples)")
-    ia = np.einsum("nk,nk->n", a.forces_actual, a.internal_direction)
-    ib = np.einsum("nk,nk->n", b.forces_actual, b.internal_direction)
-    return {"slider": float(np.max(np.abs(a.sliders - b.sliders))),
-            "position": float(np.max(np.abs(a.pose_actual[:, :3] - b.pose_actual[:, :3]))),
-            "angle": float(np.max(np.abs(a.pose_actual[:, 3:] - b.pose_actual[:, 3:]))),
-            "internal": float(np.max(np.abs(ia - ib))),
-            "internal_settled": float(np.max(np.abs(ia - ib)[a.t >= SETTLE_S], initial=0.0))}
-
-
-def _pin_order(x: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """Tree-order columns (N, 23) put into Pinocchio's order (its q or v indices)."""
-    out = np.empty_like(x)
-    out[:, indices] = x
-    return out
-
-
-def cross_engine_check(robot: Robot, samples: int = 200, seed: int = 0, duration: float = 1.0,
-                       settings: MujocoSettings | None = None,
-                       tolerances: CheckTolerances | None = None) -> MujocoCheck:
-    """Compare MuJoCo with Pinocchio's tree, Kane's inverse dynamics and the project's plant.
-
-    Args:
-        robot: The robot.
-        samples: Random states (tree quantities at perturbed, unclosed states, and the
-            inverse dynamics at random poses, rates and accelerations) [-].
-        seed: Seed of the random states.
-        duration: Length of the closed-loop force-PI run on the reference trajectory [s].
-        settings: MuJoCo set-up (default: :class:`MujocoSettings`).
-        tolerances: Bounds of ``ok`` (default: :class:`CheckTolerances`).
-
-    Returns:
-        The figures; ``ok`` says whether every one is within its tolerance.
-    """
-    if samples < 1 or duration <= 0:
-        raise InputError(f"samples must be >= 1 and duration > 0, got {samples}, {duration}")
-    mj = settings if settings is not None else MujocoSettings()
-    tol = tolerances if tolerances is not None else CheckTolerances()
-    plant = MujocoPlant(robot, mj)
-    pm = plant.pinocchio
-    pose, vel, acc = random_states(robot, samples, seed)
-    rng = np.random.default_rng(seed + 1)  # the offsets off the closures below
-
-    # Tree quantities (rotor armature included on both sides) at closed states moved off the
-    # closures: any state is a tree state.
-    q, v, _ = robot.tree_state(pose, vel)
-    qo = q + rng.normal(scale=0.05, size=q.shape)
-    vo = v + rng.normal(scale=0.2, size=v.shape)
-    M, bias, _, _, _ = plant.tree_quantities(qo, vo)
-    tq, tv = pm.tree_q_indices, pm.tree_v_indices
-    M_p = pm.mass_matrix(_pin_order(qo, tq))[:, tv][:, :, tv]
-    b_p = pm.bias_forces(_pin_order(qo, tq), _pin_order(vo, tv))[:, tv]
-    # The closure Jacobians at the closed states (Pinocchio's takes the link tips as the points).
-    Jc = plant.tree_quantities(q)[2]
-    Jc_p = pm.closure_jacobian(_pin_order(q, tq))[:, :, tv]
-
-    # Inverse dynamics of the mechanism alone (the rotor inertia is the actuator's, not in Kane).
-    mech = MujocoPlant(robot, dataclasses.replace(mj, rotor_inertia=False))
-    tr = reference_trajectory(robot)
-    P = np.concatenate([tr.pose, pose])
-    V = np.concatenate([tr.vel, vel])
-    A = np.concatenate([tr.acc, acc])
-    got = mech.inverse_dynamics(P, V, A)
-    kane = KaneModel(robot).inverse_dynamics(P, V, A)
-    pin_id = mech.pinocchio.inverse_dynamics(P, V, A)
-    assert got.closure_forces is not None and pin_id.closure_forces is not None
-    f_err = float(np.max(np.abs(got.forces - kane.forces)))
-    f_max = float(np.max(np.abs(kane.forces)))
-    c_err = float(np.max(np.abs(got.closure_forces - pin_id.closure_forces)))
-
-    sim = SimulationSettings(controller="force-pi", duration=duration, dt=mj.timestep)
-    ours = simulate(robot, sim)
-    theirs = simulate_mujoco(robot, sim, mujoco_settings=mj)
-    loop = loop_differences(theirs, ours)
-
-    bodies = plant.bodies
-    figures = dict(
-        mass_matrix_error=float(np.max(np.abs(M - M_p))),
-        bias_error=float(np.max(np.abs(bias - b_p))),
-        closure_jacobian_error=float(np.max(np.abs(Jc - Jc_p))),
-        id_force_error=f_err, id_rel_force_error=f_err / f_max, id_closure_force_error=c_err,
-        loop_slider_error=loop["slider"], loop_position_error=loop["position"],
-        loop_angle_error=loop["angle"], loop_internal_error=loop["internal"],
-        loop_internal_settled_error=loop["internal_settled"])
-    ok = (max(bodies.mass, bodies.com, bodies.inertia) <= tol.body
-          and max(figures["mass_matrix_error"], figures["bias_error"]) <= tol.tree
-          and max(f_err, c_err) <= tol.force and loop["slider"] <= tol.slider
-          and loop["position"] <= tol.position and loop["angle"] <= tol.angle
-          and loop["internal"] <= tol.internal
-          and loop["internal_settled"] <= tol.internal_settled)
-    return MujocoCheck(
-        mujoco_version=mujoco_version(), settings=mj, tolerances=tol, bodies=bodies,
-        tree_states=samples, id_samples=int(P.shape[0]), max_force=f_max,
-        loop_duration=duration, loop_closure_mujoco=float(np.max(theirs.closure_residual)),
-        loop_closure_pinocchio=float(np.max(ours.closure_residual)), ok=bool(ok), **figures)

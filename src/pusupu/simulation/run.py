@@ -10,9 +10,9 @@ import numpy as np
 from ..errors import DivergenceError, InputError
 from ..identification import TSFuzzyModel
 from ..identification.exceptions import ExtrapolationWarning, UncoveredInputWarning
-from ..options import DEFAULT_ENGINE, ENGINES
 from ..robot import Robot
-from .engines import get_engine
+from .engines import get_engine, python, resolve_engine
+from .plants import make_plant
 from .recording import Divergence, EngineOutput
 from .result import SimulationResult
 from .scenario import Feedback, Scenario, build_scenario
@@ -21,7 +21,8 @@ from .settings import SimulationSettings
 
 def simulate(robot: Robot, settings: SimulationSettings | None = None,
              branch6_model: Feedback | TSFuzzyModel | None = None, progress: bool = False, *,
-             plant_robot: Robot | None = None, engine: str = DEFAULT_ENGINE) -> SimulationResult:
+             plant_robot: Robot | None = None, engine: str | None = None,
+             plant_settings: object = None) -> SimulationResult:
     """Run one closed-loop scenario of the force/position hybrid control.
 
     Args:
@@ -35,14 +36,19 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             controllers use (a model error: same geometry, other masses or motor data);
             ``None`` means ``robot``. Theory, feed-forward, T–S and Smith models, preload and
             the servo check always use ``robot``.
-        engine: ``"core"`` (the compiled engine) or ``"python"`` (the reference); the default
-            is :data:`pusupu.options.DEFAULT_ENGINE`.
+        engine: ``"core"`` (the compiled engine) or ``"python"`` (the reference, any plant);
+            ``None``: :data:`pusupu.options.DEFAULT_ENGINE` for a plant the compiled engine
+            has (``settings.plant = "pinocchio"``), the Python engine for the others.
+        plant_settings: Set-up of a plant that takes one (a
+            :class:`pusupu.peers.mujoco.MujocoSettings` for ``settings.plant = "mujoco"``;
+            ``None``: its defaults at the control period). The Python engine only.
 
     Returns:
         The recorded result.
 
     Raises:
-        InputError: Unknown engine or bad settings.
+        InputError: Unknown engine or bad settings, or the compiled engine asked for a plant
+            it does not have (MuJoCo).
         CoreUnavailableError: ``engine="core"`` and the compiled extension cannot be loaded.
         DivergenceError: A closure residual, force, current or NaN crossed its bound; the
             error names the time and the quantity and carries the partial result (``.partial``).
@@ -52,16 +58,24 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             during the run (the feedback was clamped), with the number of control periods.
         UncoveredInputWarning: Once, when it fell in grid cells never visited in training.
     """
-    if engine not in ENGINES:
-        raise InputError(f"engine: expected one of {ENGINES}, got {engine!r}")
-    run_engine = get_engine(engine)  # a missing extension fails before any work
+    plant = settings.plant if isinstance(settings, SimulationSettings) else "pinocchio"
+    name = resolve_engine(engine, plant)
+    if plant_settings is not None and name != "python":
+        raise InputError("plant_settings: the compiled engine's plant takes none (they are "
+                         "for a plant of the Python engine)")
+    run_engine = get_engine(name)  # a missing extension fails before any work
     wall0 = time.perf_counter()
     sc = build_scenario(robot, settings, branch6_model, plant_robot=plant_robot)
-    out = run_engine(sc, progress)
+    if name == "python":
+        out = python.run(sc, progress, make_plant(sc, settings=plant_settings))
+    else:
+        out = run_engine(sc, progress)
     result = assemble(sc, out, time.perf_counter() - wall0)
     _warn_feedback(sc, out)
     if out.divergence is not None:
         msg, quantity = describe(sc, out.divergence)
+        if sc.settings.plant != "pinocchio":
+            msg = f"{sc.settings.plant} plant: {msg}"
         raise DivergenceError(msg, time=out.divergence.time, quantity=quantity, partial=result)
     return result
 

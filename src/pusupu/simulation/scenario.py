@@ -59,8 +59,8 @@ Feedback = Callable[[np.ndarray], float]
 
 
 @dataclass(frozen=True, eq=False)
-class Plant:
-    r"""The simulated mechanism.
+class PlantSpec:
+    r"""The simulated mechanism, as the plants (:mod:`pusupu.simulation.plants`) are built from it.
 
     Attributes:
         model: The Pinocchio closed-loop model; its slider armature is the reflected rotor
@@ -243,7 +243,7 @@ class Scenario:
     dt: float
     n_steps: int
     record_every: int
-    plant: Plant
+    plant: PlantSpec
     actuators: BankMatrices
     actuator_state: BankState
     initial_forces: np.ndarray
@@ -328,7 +328,7 @@ def _feedback_model(robot: Robot, source: object) -> tuple[RuleTables | None, Fe
 
 
 def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
-           friction: SliderFriction | None) -> Plant:
+           friction: SliderFriction | None) -> PlantSpec:
     rotor = plant_robot.params.motor.reflected_inertia
     pm = PinocchioModel(plant_robot, slider_armature=rotor)
     # The servos' implicit terms as armature, constant for a fixed step (the friction's slope
@@ -337,7 +337,7 @@ def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
     m = pm.model
     middle = ("m_u1", "m_u2", "m_slide", "m_u4", "m_u5")
     q0, v0, _ = pm.full_state(pose0[None])
-    return Plant(model=pm, q0=q0[0].copy(), v0=v0[0].copy(),
+    return PlantSpec(model=pm, q0=q0[0].copy(), v0=v0[0].copy(),
                  slider_q=np.array([m.joints[m.getJointId(f"slider_{i}")].idx_q
                                     for i in range(1, 7)]),
                  slider_v=np.asarray(pm.slider_v_indices).copy(),

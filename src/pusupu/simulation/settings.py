@@ -81,6 +81,9 @@ class SimulationSettings:
         speed_scale: Trajectory speed factor [-]: the desired path is run ``speed_scale``
             times faster (and lasts ``1 / speed_scale`` as long).
         amplitude_scale: Trajectory amplitude factor [-], about the home pose.
+        plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
+            both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
+            needs the ``mujoco`` extra). Controllers, theory and models are the same.
     """
 
     controller: str = _declared("controller")
@@ -112,6 +115,7 @@ class SimulationSettings:
     friction_speed: float = _declared("friction_speed")
     speed_scale: float = _declared("speed_scale")
     amplitude_scale: float = _declared("amplitude_scale")
+    plant: str = _declared("plant")
 
     def __post_init__(self) -> None:
         # Each field by its declaration (type, domain; canonical type: 1 -> 1.0, list -> tuple).

@@ -24,7 +24,6 @@ import numpy as np
 
 from ..errors import DivergenceError
 from ..identification import TSFuzzyModel
-from ..options import DEFAULT_ENGINE
 from ..robot import Robot
 from ..simulation import Comparison, SimulationSettings, compare, simulate
 from ..simulation.scenario import Feedback
@@ -78,7 +77,7 @@ def claim_columns(cmp: Comparison) -> dict[str, float]:
 def claim_point(robot: Robot, settings: SimulationSettings | None = None, *,
                 plant_robot: Robot | None = None,
                 branch6_model: Feedback | TSFuzzyModel | None = None,
-                engine: str = DEFAULT_ENGINE) -> Comparison:
+                engine: str | None = None) -> Comparison:
     """Fuzzy-PI and force-PI on one scenario: our Table 1 there, with its decomposition.
 
     Args:
@@ -87,7 +86,7 @@ def claim_point(robot: Robot, settings: SimulationSettings | None = None, *,
             fuzzy-PI run).
         plant_robot: The plant's robot when it differs (a mass error); ``None``: ``robot``.
         branch6_model: The fuzzy-PI's feedback model (``None``: the default T–S fit).
-        engine: Closed-loop engine.
+        engine: Closed-loop engine (``None``: the default for the settings' plant).
 
     Raises:
         DivergenceError: Either run diverged (the message names the controller).
@@ -281,7 +280,7 @@ class ClaimMapStudy:
 
 def claim_map_study(robot: Robot, axes: Mapping[str, Sequence[Any]] | None = None,
                     base: SimulationSettings | None = None, *,
-                    engine: str = DEFAULT_ENGINE) -> ClaimMapStudy:
+                    engine: str | None = None) -> ClaimMapStudy:
     """Run a claim map in-process (no Dask): both controllers at every grid point.
 
     Args:
@@ -289,7 +288,7 @@ def claim_map_study(robot: Robot, axes: Mapping[str, Sequence[Any]] | None = Non
         axes: Settings names and their values (default :data:`CLAIM_SLICE`); the grid is
             their Cartesian product, the last axis fastest.
         base: The settings every point starts from (default: the defaults).
-        engine: Closed-loop engine.
+        engine: Closed-loop engine (``None``: the default for the settings' plant).
 
     Returns:
         The map; a point where a run diverged is a row with its error.

@@ -10,7 +10,6 @@ import dataclasses
 from dataclasses import dataclass
 
 from ..identification import TSFuzzyModel
-from ..options import DEFAULT_ENGINE
 from ..robot import Robot
 from ..simulation import (
     Comparison,
@@ -60,7 +59,7 @@ class ControllerComparison:
 
 def compare_controllers(robot: Robot, base: SimulationSettings | None = None,
                         branch6_model: Feedback | TSFuzzyModel | None = None, *,
-                        engine: str = DEFAULT_ENGINE,
+                        engine: str | None = None,
                         progress: bool = False) -> ControllerComparison:
     """Run fuzzy-PI and force-PI on the same scenario and tabulate their force errors.
 
@@ -68,7 +67,7 @@ def compare_controllers(robot: Robot, base: SimulationSettings | None = None,
         robot: The robot.
         base: Settings of the scenario (its ``controller`` is overridden).
         branch6_model: The fuzzy-PI feedback model (``None``: the default T–S fit).
-        engine: Closed-loop engine.
+        engine: Closed-loop engine (``None``: the default for the settings' plant).
         progress: Progress bars (Python engine).
 
     Returns:

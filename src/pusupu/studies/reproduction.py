@@ -20,7 +20,6 @@ import numpy
 import pinocchio
 
 from ..errors import MissingDependencyError
-from ..options import DEFAULT_ENGINE
 from ..robot import Robot, load_robot
 from ..simulation import SimulationSettings
 from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
@@ -31,7 +30,7 @@ from .smith import DELAY_RATIOS, GAIN_RATIOS, SmithStudy, smith_study
 from .workspace import WorkspaceStudy, workspace_study
 
 if TYPE_CHECKING:  # an optional dependency: imported when the check runs
-    from ..peers.mujoco import MujocoCheck
+    from .cross_engine import MujocoCheck
 
 T = TypeVar("T")
 
@@ -102,7 +101,7 @@ def machine() -> dict[str, object]:
 def _mujoco_check(robot: Robot, quick: bool) -> MujocoCheck | None:
     """MuJoCo against Kane and Pinocchio, or None without the ``mujoco`` extra (a notice)."""
     try:
-        from ..peers.mujoco import cross_engine_check  # optional dependency
+        from .cross_engine import cross_engine_check  # MuJoCo: an optional dependency
     except MissingDependencyError as exc:
         warnings.warn(f"{exc}; the report has no MuJoCo cross-check", UserWarning, stacklevel=2)
         return None
@@ -112,7 +111,7 @@ def _mujoco_check(robot: Robot, quick: bool) -> MujocoCheck | None:
 
 def reproduce(robot: Robot | None = None, quick: bool = False,
               progress: Callable[[str], None] | None = None,
-              engine: str = DEFAULT_ENGINE, trajectory: str = "reference") -> Reproduction:
+              engine: str | None = None, trajectory: str = "reference") -> Reproduction:
     """Run every study of the paper.
 
     Args:
@@ -120,7 +119,7 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
         quick: Shorter runs (1 s simulations, 200 trajectory samples, fewer robustness points)
             for smoke tests.
         progress: Called with a line of text at each stage start and end.
-        engine: Closed-loop engine of the simulations.
+        engine: Closed-loop engine of the simulations (``None``: the default for the plant).
         trajectory: The desired path of the closed-loop stages (controllers, delay, claim map):
             a shipped name or a user's trajectory file (:mod:`pusupu.trajectory_file`).
 

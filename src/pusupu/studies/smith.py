@@ -15,7 +15,6 @@ import numpy as np
 
 from ..controllers.smith_model import branch6_linear_model
 from ..errors import DivergenceError
-from ..options import DEFAULT_ENGINE
 from ..robot import Robot
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..simulation.metrics import RunMetrics, run_metrics
@@ -63,7 +62,7 @@ class DelayStudy:
 def delay_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                 delay_initial: str = "hold", base: SimulationSettings | None = None,
                 branch6_model=None, with_preview: bool = True,
-                engine: str = DEFAULT_ENGINE) -> DelayStudy:
+                engine: str | None = None) -> DelayStudy:
     """Run the delay scenarios.
 
     Args:
@@ -74,7 +73,7 @@ def delay_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         base: Other settings (dt, trajectory, ...); ``controller``/delay fields are overridden.
         branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
         with_preview: Also run predictor + previewed feed-forward.
-        engine: Closed-loop engine.
+        engine: Closed-loop engine (``None``: the default for the settings' plant).
 
     Returns:
         The study (runs in the order no delay, delay, delay + Smith[, + preview]).
@@ -118,7 +117,7 @@ class RobustnessPoint:
 def robustness(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
                base: SimulationSettings | None = None, branch6_model=None,
-               engine: str = DEFAULT_ENGINE) -> tuple[RobustnessPoint, ...]:
+               engine: str | None = None) -> tuple[RobustnessPoint, ...]:
     """Smith predictor with a mismatched model delay or gain: stable or not, and E.
 
     The grid is every delay ratio at gain 1 plus every gain ratio at delay ratio 1.
@@ -173,7 +172,7 @@ class ModelCheck:
 
 
 def check_branch6_model(robot: Robot, dt: float = 1e-3, amplitude: float = 20.0,
-                        window: float = 0.25, engine: str = DEFAULT_ENGINE) -> ModelCheck:
+                        window: float = 0.25, engine: str | None = None) -> ModelCheck:
     """Step the branch-6 command by ``amplitude`` [N] with the robot at rest; compare with Ĝ.
 
     The plant reports step-mean forces, so the model's response is averaged over each step
@@ -237,7 +236,7 @@ class SmithStudy:
 def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                 modes: tuple[str, ...] = ("hold",), base: SimulationSettings | None = None,
                 delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
-                branch6_model=None, engine: str = DEFAULT_ENGINE) -> SmithStudy:
+                branch6_model=None, engine: str | None = None) -> SmithStudy:
     """Delay scenarios for each delay-line mode, the robustness table and the model check.
 
     The first mode also runs predictor + previewed feed-forward; the others do not.
@@ -251,7 +250,7 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         delay_ratios: Model delay ratios of the robustness table.
         gain_ratios: Model gain ratios of the robustness table.
         branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
-        engine: Closed-loop engine.
+        engine: Closed-loop engine (``None``: the default for the settings' plant).
 
     Returns:
         The study.

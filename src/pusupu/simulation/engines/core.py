@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...compiled import load
+from ...errors import InputError
 from ..recording import Divergence, EngineOutput
 from ..scenario import Scenario
 
@@ -24,7 +25,14 @@ _core = load()  # CoreUnavailableError (an ImportError) when the extension is mi
 
 
 def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
-    """Run the scenario; also return the C++ loop's own wall time [s] (for benchmarks)."""
+    """Run the scenario; also return the C++ loop's own wall time [s] (for benchmarks).
+
+    Raises:
+        InputError: The scenario's plant is not one the compiled engine has (Pinocchio's).
+    """
+    if sc.settings.plant != "pinocchio":
+        raise InputError(f"engine 'core' has no {sc.settings.plant!r} plant: run it with the "
+                         f"Python engine (pusupu.simulation.engines.python)")
     raw = _core.run_closed_loop(sc)
     div = raw["divergence"]
     out = EngineOutput(
