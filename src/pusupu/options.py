@@ -6,9 +6,16 @@ importing the dynamics stack.
 
 from __future__ import annotations
 
-#: Branch-6 controllers: T–S model on the measured pose in the feedback (the paper's proposal),
-#: the measured branch-6 force in the feedback (the paper's "traditional PI"), no PI.
-CONTROLLERS = ("fuzzy-pi", "force-pi", "feedforward")
+#: Controllers. The paper's hybrid schemes (branches 1-5 position-servoed, branch 6 force-
+#: controlled): T–S model on the measured pose in the feedback (the paper's proposal), the
+#: measured branch-6 force in the feedback (the paper's "traditional PI"), no PI. And the
+#: all-position schemes of redundant actuation: all six sliders position-servoed from the
+#: nominal inverse kinematics (the baseline that fights a geometric misfit), and the same plus
+#: a PI on the internal force along n applied only along n (the literature's remedy).
+CONTROLLERS = ("fuzzy-pi", "force-pi", "feedforward", "position", "internal-force")
+
+#: The controllers that position-servo all six sliders (no branch-6 force law).
+ALL_POSITION_CONTROLLERS = ("position", "internal-force")
 
 #: Desired trajectories of a closed-loop run (a TOML or CSV file of the user's is accepted too:
 #: :data:`TRAJECTORY_FILE_PATTERN`).

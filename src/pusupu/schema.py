@@ -265,8 +265,10 @@ def options_table(*options: Option) -> dict[str, Option]:
 
 #: Every field of :class:`~pusupu.simulation.SimulationSettings`, in field order.
 SETTINGS: dict[str, Option] = options_table(
-    Option("controller", str, "fuzzy-pi", help="branch-6 controller: T-S model of F6 in the "
-           "feedback, measured F6 in the feedback, or feed-forward only", choices=CONTROLLERS),
+    Option("controller", str, "fuzzy-pi", help="controller: branch-6 force law with T-S model "
+           "of F6 in the feedback, measured F6 in the feedback, or feed-forward only; or all "
+           "six sliders position-servoed, alone or with a PI on the internal force along n",
+           choices=CONTROLLERS),
     Option("dt", float, 1e-3, "s", "control period and integration step", minimum=0.0,
            strict=True),
     Option("trajectory", str, "reference", help="desired trajectory (hold: rest at home), or a "
@@ -326,6 +328,10 @@ SETTINGS: dict[str, Option] = options_table(
            "as long)", minimum=0.0, strict=True, maximum=100.0),
     Option("amplitude_scale", float, 1.0, "-", "trajectory amplitude factor about the home "
            "pose", minimum=0.0, strict=True, maximum=100.0),
+    Option("internal_kp", float, 0.5, "-", "internal-force PI proportional gain (controller "
+           "internal-force)", minimum=0.0),
+    Option("internal_ki", float, 20.0, "1/s", "internal-force PI integral gain (controller "
+           "internal-force)", minimum=0.0),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
 )

@@ -2,7 +2,10 @@ r"""The six branches' servos and actuators as one linearly implicit step (the ho
 
 Branches 1-5: position P -> speed PI -> current PI -> inverter -> winding
 (:class:`~pusupu.controllers.ServoBank`); branch 6: current PI -> inverter -> winding driven by a
-force command (:class:`~pusupu.actuators.PMSMActuator`). This class computes exactly what those
+force command (:class:`~pusupu.actuators.PMSMActuator`), or, for the all-position controllers
+(``position``, ``internal-force``), a sixth position servo like the others
+(``position_branches = 6``). Any branch may also take an extra force command on top of its
+servo (the internal-force correction along n). This class computes exactly what those
 two objects compute for one step (``tests/test_actuation.py`` checks equality to round-off) but
 on preallocated arrays and without per-call validation, because it runs every control period.
 
@@ -43,10 +46,12 @@ class BankMatrices:
         lam2: Mean current per held input (i_ref, w), shape (2,).
         speed_gain: :math:`K_v (1 + dt/T_v)` [A s/rad].
         current_per_velocity: Current reference per new slider velocity, shape (6,) [A s/m]
-            (speed and position loops of branches 1-5; 0 for the force branch).
+            (speed and position loops of the position-servoed branches; 0 for a force branch).
         force_per_current_ref: Step-mean force per held current reference [N/A].
         velocity_gain: :math:`|dF/dv^+|` per branch, back-EMF included, shape (6,) [N s/m].
         armature: :math:`dt` x ``velocity_gain``, the implicit mass per slider, shape (6,) [kg].
+        position_branches: Branches on position servos, the first 5 (branch 6 force-commanded)
+            or all 6.
     """
 
     dt: float
@@ -64,10 +69,21 @@ class BankMatrices:
     force_per_current_ref: float
     velocity_gain: np.ndarray
     armature: np.ndarray
+    position_branches: int = 5
 
     @classmethod
-    def from_params(cls, motor: MotorParams, gains: ControllerParams, dt: float) -> BankMatrices:
-        """Discretise the servos and actuators for a step ``dt`` [s] (exact ZOH)."""
+    def from_params(cls, motor: MotorParams, gains: ControllerParams, dt: float,
+                    position_branches: int = 5) -> BankMatrices:
+        """Discretise the servos and actuators for a step ``dt`` [s] (exact ZOH).
+
+        Args:
+            motor: Motor, inverter and screw parameters (paper Table 2).
+            gains: Servo gains (paper Table 4).
+            dt: Step [s].
+            position_branches: 5 (branch 6 force-commanded, the paper's hybrid scheme) or 6.
+        """
+        if position_branches not in (5, 6):
+            raise ValueError(f"position_branches must be 5 or 6, got {position_branches!r}")
         blk = zoh_block(motor, gains, dt)
         h = float(dt)
         r, fpa = motor.screw_ratio, motor.force_per_amp
@@ -76,7 +92,7 @@ class BankMatrices:
         lam2 = blk.lam[2].copy()
         # The speed loop and the position loop acting on s + dt v_new.
         b = np.zeros(6)
-        b[:5] = g * r * (1.0 + h * kp)
+        b[:position_branches] = g * r * (1.0 + h * kp)
         per_iref = fpa * lam2[0]
         per_w = fpa * lam2[1]
         velocity_gain = per_iref * b - per_w * r
@@ -84,7 +100,7 @@ class BankMatrices:
                    speed_tv=tv, phi=blk.phi.copy(), gamma=blk.gamma.copy(),
                    psi2=blk.psi[2].copy(), lam2=lam2, speed_gain=g, current_per_velocity=b,
                    force_per_current_ref=per_iref, velocity_gain=velocity_gain,
-                   armature=h * velocity_gain)
+                   armature=h * velocity_gain, position_branches=position_branches)
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,27 +110,32 @@ class BankState:
     Attributes:
         electrical: Per branch (current-PI integral [A s], inverter voltage [V], current [A]),
             shape (6, 3).
-        speed_integral: Speed-PI integrals of branches 1-5 [rad], shape (5,).
+        speed_integral: Speed-PI integrals of the position-servoed branches [rad], shape (5,)
+            or (6,).
     """
 
     electrical: np.ndarray
     speed_integral: np.ndarray
 
     @classmethod
-    def at_rest(cls, forces: np.ndarray, motor: MotorParams,
-                gains: ControllerParams) -> BankState:
-        """The steady state that holds electromagnetic ``forces`` (6,) [N] at rest."""
+    def at_rest(cls, forces: np.ndarray, motor: MotorParams, gains: ControllerParams,
+                position_branches: int = 5) -> BankState:
+        """The steady state that holds electromagnetic ``forces`` (6,) [N] at rest.
+
+        The first ``position_branches`` branches hold theirs with the speed-PI integral.
+        """
         i = np.asarray(forces, dtype=float) / motor.force_per_amp
         x = np.zeros((6, 3))
         u = motor.resistance * i
         x[:, 0] = gains.current_ti * u / (motor.inverter_gain * gains.current_ki)
         x[:, 1] = u
         x[:, 2] = i
-        return cls(electrical=x, speed_integral=i[:5] * gains.speed_tv / gains.speed_kv)
+        return cls(electrical=x,
+                   speed_integral=i[:position_branches] * gains.speed_tv / gains.speed_kv)
 
 
 class ActuatorBank:
-    """Five position servos and one force-commanded actuator, fused.
+    """Five (or six) position servos and one force-commanded actuator (or none), fused.
 
     Args:
         motor: Motor, inverter and screw parameters (paper Table 2).
@@ -150,13 +171,14 @@ class ActuatorBank:
         self._psi2, self._lam2 = m.psi2, m.lam2
         self._b = m.current_per_velocity
         self._g = m.speed_gain
+        self._p = p = m.position_branches
         self._per_iref = m.force_per_current_ref
         self.velocity_gain = m.velocity_gain
         self.armature = m.armature
         self._x = np.zeros((6, 3))
-        self._xw = np.zeros(5)
+        self._xw = np.zeros(p)
         self._i0 = np.zeros(6)
-        self._e0 = np.zeros(5)
+        self._e0 = np.zeros(p)
         self._f0 = np.zeros(6)
 
     @property
@@ -166,25 +188,34 @@ class ActuatorBank:
 
     def preload(self, forces: np.ndarray, motor: MotorParams, gains: ControllerParams) -> None:
         """Start at rest holding electromagnetic ``forces`` (6,) [N] (steady state)."""
-        st = BankState.at_rest(forces, motor, gains)
+        st = BankState.at_rest(forces, motor, gains, self._p)
         self._x, self._xw = st.electrical, st.speed_integral
 
     def prepare(self, s_ref: np.ndarray, s: np.ndarray, f6_cmd: float,
-                v_ref: np.ndarray | None = None) -> np.ndarray:
+                v_ref: np.ndarray | None = None,
+                extra: np.ndarray | None = None) -> np.ndarray:
         """Step part 1: f0 (6,) [N] of F = f0 - velocity_gain * v_new.
 
         Args:
-            s_ref: References of branches 1-5 at the end of the step (5,) [m].
-            s: Slider positions of branches 1-5 at the start of the step (5,) [m].
-            f6_cmd: Branch-6 force command held over the step [N].
-            v_ref: Reference slider speeds (5,) [m/s] for speed feed-forward, or ``None``.
+            s_ref: References of the position-servoed branches at the end of the step (P,) [m]
+                (P = ``position_branches``).
+            s: Their slider positions at the start of the step (P,) [m].
+            f6_cmd: Branch-6 force command held over the step [N] (ignored when branch 6 is
+                position-servoed).
+            v_ref: Reference slider speeds (P,) [m/s] for speed feed-forward, or ``None``.
+            extra: Force commands added to every branch's servo (6,) [N] (as current
+                references), or ``None``.
         """
+        p = self._p
         e0 = self._kp * self._r * (s_ref - s)
         if v_ref is not None:
             e0 = e0 + self._r * v_ref
         self._e0 = e0
-        self._i0[:5] = self._g * e0 + self._kv * self._xw / self._tv
-        self._i0[5] = f6_cmd / self._fpa
+        self._i0[:p] = self._g * e0 + self._kv * self._xw / self._tv
+        if p == 5:
+            self._i0[5] = f6_cmd / self._fpa
+        if extra is not None:
+            self._i0 += extra / self._fpa
         self._f0 = self._fpa * (self._x @ self._psi2) + self._per_iref * self._i0
         return self._f0
 
@@ -202,5 +233,5 @@ class ActuatorBank:
         x += i_held[:, None] * g[0]
         x += w[:, None] * g[1]
         self._x = x
-        self._xw = self._xw + self.dt * (self._e0 - (1.0 + self._kp * self.dt) * w[:5])
+        self._xw = self._xw + self.dt * (self._e0 - (1.0 + self._kp * self.dt) * w[:self._p])
         return self._fpa * mean_i, x[:, 2].copy()

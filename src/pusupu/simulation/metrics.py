@@ -45,6 +45,7 @@ class RunMetrics:
         E: Mean absolute force error per branch (6,) [N].
         max_force_error: Largest |F_actual - F_theory| per branch (6,) [N].
         peak_internal_force: Largest |n^T F_actual| [N].
+        internal_force_rms: RMS of n^T F_actual over the recorded samples [N].
         peak_force: Largest |F_actual| over all branches [N].
         max_position_error: Largest slider position error of branches 1-5 [m].
         rms_position_error: RMS slider position error of branches 1-5 [m].
@@ -63,6 +64,7 @@ class RunMetrics:
     E: np.ndarray
     max_force_error: np.ndarray
     peak_internal_force: float
+    internal_force_rms: float
     peak_force: float
     max_position_error: float
     rms_position_error: float
@@ -81,6 +83,8 @@ class RunMetrics:
             "E": self.E.tolist(),
             "max_force_error_N": self.max_force_error.tolist(),
             "peak_internal_force_N": self.peak_internal_force,
+            "internal_force_peak_N": self.peak_internal_force,
+            "internal_force_rms_N": self.internal_force_rms,
             "peak_force_N": self.peak_force,
             "max_position_error_m": self.max_position_error,
             "rms_position_error_m": self.rms_position_error,
@@ -123,10 +127,12 @@ def run_metrics(result: SimulationResult) -> RunMetrics:
     parts = error_parts(result.forces_actual, result.forces_theory, result.internal_direction)
     err = np.abs(parts.error)
     pos = result.sliders[:, :5] - result.slider_ref[:, :5]
+    n_f = internal_force(result)
     return RunMetrics(
         E=err.mean(axis=0),
         max_force_error=err.max(axis=0),
-        peak_internal_force=float(np.abs(internal_force(result)).max()),
+        peak_internal_force=float(np.abs(n_f).max()),
+        internal_force_rms=float(np.sqrt(np.mean(n_f * n_f))),
         peak_force=float(np.abs(result.forces_actual).max()),
         max_position_error=float(np.abs(pos).max()),
         rms_position_error=float(np.sqrt(np.mean(pos * pos))),

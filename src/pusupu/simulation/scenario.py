@@ -43,6 +43,7 @@ from ..errors import DivergenceError, InputError, SettingError
 from ..force_models import default_branch6_model
 from ..identification import TSFuzzyModel
 from ..identification.rule_tables import RuleTables
+from ..options import ALL_POSITION_CONTROLLERS
 from ..robot import Robot
 from ..trajectory_file import desired_path, max_slider_speed
 from ..urdf import robot_fingerprint
@@ -139,6 +140,31 @@ class DelaySpec:
 
 
 @dataclass(frozen=True, eq=False)
+class InternalForceLaw:
+    r"""The internal-force PI of the ``internal-force`` controller (all six sliders servoed).
+
+    At control instant k1 the PI compares the reference with the internal component
+    :math:`n_k \cdot F` of the six slider forces of the last step (six ideal slider force
+    sensors) and adds :math:`\lambda\,n_k` to the six servos' force commands, :math:`\lambda`
+    its output: a force along n, which the mechanism balances internally, so it cannot move the
+    platform of the rigid mechanism.
+
+    Attributes:
+        kp: Proportional gain [-].
+        ki: Integral gain [1/s].
+        reference: Internal-force reference :math:`n \cdot F^*` per control instant
+            (n_steps + 1,) [N] (that of the Kane min-norm forces: zero to round-off).
+        direction: Unit internal-force direction n of the nominal model along the desired path
+            per control instant (n_steps + 1, 6).
+    """
+
+    kp: float
+    ki: float
+    reference: np.ndarray
+    direction: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Branch6:
     """The force-controlled branch: law, predictor, delay, feedback and its signals.
 
@@ -224,10 +250,13 @@ class Scenario:
         actuators: Exact-ZOH servo/actuator coefficients.
         actuator_state: Initial servo/actuator state (holding ``initial_forces`` at rest).
         initial_forces: Static min-norm forces at the first pose (6,) [N].
-        slider_ref: Slider references of branches 1-5 (n_steps + 1, 5) [m].
-        speed_ref: Reference slider speeds (n_steps + 1, 5) [m/s] for the speed
+        slider_ref: Slider references of the position-servoed branches (n_steps + 1, P) [m],
+            P = ``actuators.position_branches`` (5 for the paper's hybrid schemes, 6 for the
+            all-position controllers).
+        speed_ref: Reference slider speeds (n_steps + 1, P) [m/s] for the speed
             feed-forward, or ``None``.
-        branch6: The force-controlled branch.
+        branch6: The force-controlled branch (not run when all six sliders are servoed).
+        internal: The internal-force PI of the ``internal-force`` controller, or ``None``.
         max_closure_m: Divergence bound on the loop-closure gap [m].
         max_force_n: Divergence bound on any screw force [N].
         max_current_a: Divergence bound on any q-axis current [A].
@@ -250,6 +279,7 @@ class Scenario:
     slider_ref: np.ndarray
     speed_ref: np.ndarray | None
     branch6: Branch6
+    internal: InternalForceLaw | None
     max_closure_m: float
     max_force_n: float
     max_current_a: float
@@ -402,9 +432,16 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     if plant_r.params.geometry != p.geometry:
         raise InputError("plant_robot must have the same geometry as robot (only masses and "
                          "motor data may differ): the trajectory and sliders are the model's")
-    matrices = _bank_matrices(plant_r.params.motor, gains, dt)
+    servoed = 6 if s.controller in ALL_POSITION_CONTROLLERS else 5
+    matrices = _bank_matrices(plant_r.params.motor, gains, dt, servoed)
     F0 = F_theory[0].copy()  # at rest, so the static min-norm solution
-    state0 = BankState.at_rest(F0, plant_r.params.motor, gains)
+    state0 = BankState.at_rest(F0, plant_r.params.motor, gains, servoed)
+    internal = None
+    if s.controller == "internal-force":
+        n_dir = np.ascontiguousarray(ident.internal_direction)
+        internal = InternalForceLaw(kp=s.internal_kp, ki=s.internal_ki,
+                                    reference=np.einsum("nk,nk->n", F_theory, n_dir),
+                                    direction=n_dir)
 
     kp, ki = (0.0, 0.0) if s.controller == "feedforward" else (gains.force_kp, gains.force_ki)
     law = ForceLaw(kp=kp, ki=ki, entry=s.force_entry,
@@ -451,8 +488,10 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         record_every=every,
         plant=_plant(plant_r, matrices, pose_d[0], friction if friction.active else None),
         actuators=matrices,
-        actuator_state=state0, initial_forces=F0, slider_ref=np.ascontiguousarray(s_ref[:, :5]),
-        speed_ref=np.ascontiguousarray(v_ref[:, :5]) if s.speed_feedforward else None,
-        branch6=branch6, max_closure_m=s.max_closure_m, max_force_n=s.max_force_n,
+        actuator_state=state0, initial_forces=F0,
+        slider_ref=np.ascontiguousarray(s_ref[:, :servoed]),
+        speed_ref=np.ascontiguousarray(v_ref[:, :servoed]) if s.speed_feedforward else None,
+        branch6=branch6, internal=internal, max_closure_m=s.max_closure_m,
+        max_force_n=s.max_force_n,
         max_current_a=s.max_current_a, pose_desired=pose_d, slider_ref_all=s_ref,
         forces_theory=F_theory, internal_direction=ident.internal_direction)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import SettingError
+from ..options import ALL_POSITION_CONTROLLERS
 from ..schema import SETTINGS
 
 #: Most control steps per recorded sample (beyond it a run records next to nothing).
@@ -32,7 +33,11 @@ class SimulationSettings:
     Attributes:
         controller: ``"fuzzy-pi"`` (T–S model of F6 on the measured pose in the feedback, the
             paper's proposal), ``"force-pi"`` (measured branch-6 force in the feedback, the
-            paper's "traditional PI"), or ``"feedforward"`` (no PI: the theoretical force only).
+            paper's "traditional PI"), or ``"feedforward"`` (no PI: the theoretical force only);
+            or, beyond the paper, ``"position"`` (all six sliders on the cascaded position
+            servos from the nominal inverse kinematics: the baseline that fights a geometric
+            misfit) or ``"internal-force"`` (the same plus a PI on the internal force
+            n . F measured by six slider force sensors, applied only along n).
         dt: Control period and integration step [s].
         trajectory: ``"reference"``, ``"validation"`` or ``"hold"`` (rest at home), or the
             path of a TOML or CSV file of timed poses or waypoints
@@ -81,6 +86,11 @@ class SimulationSettings:
         speed_scale: Trajectory speed factor [-]: the desired path is run ``speed_scale``
             times faster (and lasts ``1 / speed_scale`` as long).
         amplitude_scale: Trajectory amplitude factor [-], about the home pose.
+        internal_kp: Proportional gain of the ``internal-force`` controller's PI on n . F [-].
+        internal_ki: Its integral gain [1/s]. The defaults (0.5, 20 1/s) hold the internal
+            force of a 0.3 mm rail misfit at about 3 N after the start-up transient, against
+            about 70 N with the paper's branch-6 gains (0.05, 1.2 1/s); 1000 1/s diverges
+            (measured 2026-12-23, docs/redundancy.md).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
             needs the ``mujoco`` extra). Controllers, theory and models are the same.
@@ -115,6 +125,8 @@ class SimulationSettings:
     friction_speed: float = _declared("friction_speed")
     speed_scale: float = _declared("speed_scale")
     amplitude_scale: float = _declared("amplitude_scale")
+    internal_kp: float = _declared("internal_kp")
+    internal_ki: float = _declared("internal_ki")
     plant: str = _declared("plant")
 
     def __post_init__(self) -> None:
@@ -132,6 +144,12 @@ class SimulationSettings:
             raise SettingError("duration", f"{self.duration:g} s is shorter than one recording "
                                f"period (record_dt = {self.record_dt:g} s): the run would record "
                                f"nothing after t = 0")
+        if self.controller in ALL_POSITION_CONTROLLERS:
+            for name in ("delay", "smith", "excitation6", "delay_preview",
+                         "inertia_feedforward"):
+                if getattr(self, name) not in (0.0, False, None):
+                    raise SettingError(name, f"acts on the branch-6 force command; controller "
+                                       f"{self.controller!r} servos all six sliders and has none")
         if self.smith and self.delay == 0:
             raise SettingError("smith", "true needs a delay > 0 s (the predictor compensates "
                                "a delay)")

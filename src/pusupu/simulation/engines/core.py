@@ -33,6 +33,9 @@ def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
     if sc.settings.plant != "pinocchio":
         raise InputError(f"engine 'core' has no {sc.settings.plant!r} plant: run it with the "
                          f"Python engine (pusupu.simulation.engines.python)")
+    if sc.actuators.position_branches != 5:
+        raise InputError(f"engine 'core' runs the hybrid controllers only; controller "
+                         f"{sc.settings.controller!r} needs the Python engine")
     raw = _core.run_closed_loop(sc)
     div = raw["divergence"]
     out = EngineOutput(

@@ -61,6 +61,9 @@ class ClosedLoop:
         self._act = ActuatorBank.from_matrices(sc.actuators, sc.actuator_state)
         self._m_rot_dt = sc.plant.rotor_inertia / sc.dt
         self._ctl = branch6_controller(sc)
+        self._servoed = sc.actuators.position_branches
+        self._internal = (None if sc.internal is None else ForceController(
+            ForceGains(kp=sc.internal.kp, ki=sc.internal.ki), sc.dt, entry="current"))
         self._line = (DelayLine(b6.delay.samples * sc.dt, sc.dt, initial=b6.delay.initial,
                                 rounding="nearest") if b6.delay is not None else None)
         self._measure = b6.feedback == "measured"
@@ -68,7 +71,9 @@ class ClosedLoop:
         self.k = 0
         self._forces = sc.initial_forces.copy()
         self._currents = self._forces / sc.actuators.force_per_amp
-        self._cmd = float(sc.initial_forces[5])
+        # The branch-6 force command, or the internal-force command along n when all six
+        # sliders are servoed (none at rest: the servos hold the static forces).
+        self._cmd = float(sc.initial_forces[5]) if self._servoed == 5 else 0.0
         self._rec = Recorder(sc.n_records)
         pl = self.plant
         self._rec.add(0.0, pl.pose(), pl.sliders(), self._forces, self._cmd, self._currents,
@@ -80,10 +85,30 @@ class ClosedLoop:
         Raises:
             Divergence: A non-finite state, or a force, current or closure gap past its bound.
         """
-        sc, pl, b6, rec = self.scenario, self.plant, self.scenario.branch6, self._rec
+        sc, pl = self.scenario, self.plant
         k = self.k
         k1 = k + 1
         sl, vs = pl.sliders(), pl.slider_velocities()
+        speed = sc.speed_ref
+        if self._servoed == 6:  # all six sliders servoed; an internal-force PI along n or none
+            extra = None
+            if self._internal is not None:
+                law = sc.internal
+                assert law is not None
+                n = law.direction[k]
+                lam = self._internal.step(law.reference[k1], float(n @ self._forces))
+                extra = lam * n
+                self._cmd = float(lam)
+            f0 = self._act.prepare(sc.slider_ref[k1], sl, 0.0,
+                                   speed[k1] if speed is not None else None, extra)
+        else:
+            f0 = self._hybrid_forces(k, sl)
+        self._advance(f0, vs, k1)
+
+    def _hybrid_forces(self, k: int, sl: np.ndarray) -> np.ndarray:
+        """f0 of the paper's hybrid scheme: branches 1-5 servoed, branch 6 its force law."""
+        sc, pl, b6, rec = self.scenario, self.plant, self.scenario.branch6, self._rec
+        k1 = k + 1
         # Branch 6: force controller (model and sensor read at the start of the step).
         estimate = None
         tables = b6.tables
@@ -102,8 +127,12 @@ class ClosedLoop:
         cmd += b6.excitation[k1]
         self._cmd = float(self._line.push(cmd)) if self._line is not None else cmd
         speed = sc.speed_ref
-        f0 = self._act.prepare(sc.slider_ref[k1], sl[:5], self._cmd,
-                               speed[k1] if speed is not None else None)
+        return self._act.prepare(sc.slider_ref[k1], sl[:5], self._cmd,
+                                 speed[k1] if speed is not None else None)
+
+    def _advance(self, f0: np.ndarray, vs: np.ndarray, k1: int) -> None:
+        """The plant's step, the actuators' commit, the checks and the record."""
+        sc, pl, rec = self.scenario, self.plant, self._rec
         pl.step(f0)
         vs_new = pl.slider_velocities()
         f_em, self._currents = self._act.commit(vs_new)
