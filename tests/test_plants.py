@@ -1,4 +1,4 @@
-"""The plant is a parameter of the one closed loop: Pinocchio, MuJoCo, or any object of the protocol.
+"""The plant is a parameter of the one closed loop: Pinocchio, MuJoCo or any protocol object.
 
 The MuJoCo plant runs the same loop (sensor model, Fig. 4 readings, friction, Smith, preview),
 so its runs agree with the Pinocchio plant's to the cross-engine tolerances of

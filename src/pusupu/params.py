@@ -115,6 +115,14 @@ class MotorParams:
         inverter_time_constant: Inverter lag tau_v in [s].
         inverter_gain: Inverter gain K_n [-].
         rated_current: Continuous current bound in [A] (assumption; force QP bounds).
+        peak_current: The drive's current limit in [A] (assumption: 3 x rated, a common peak
+            rating of servo drives; acts with ``SimulationSettings.saturation``).
+        bus_voltage: The drive's DC-bus voltage, the bound on the winding voltage, in [V]
+            (assumption: 310 V, a rectified 230 V mains; acts with ``saturation``).
+        screw_stiffness: Axial stiffness of the ball-screw transmission between motor and
+            slider in [N/m] (assumption, docs/redundancy.md; acts with
+            ``SimulationSettings.compliance``).
+        screw_damping: Axial damping of the transmission in [N s/m] (assumption).
     """
 
     screw_lead: float
@@ -126,6 +134,10 @@ class MotorParams:
     inverter_time_constant: float
     inverter_gain: float
     rated_current: float
+    peak_current: float
+    bus_voltage: float
+    screw_stiffness: float
+    screw_damping: float
 
     @property
     def screw_ratio(self) -> float:

@@ -332,6 +332,8 @@ SETTINGS: dict[str, Option] = options_table(
            "internal-force)", minimum=0.0),
     Option("internal_ki", float, 20.0, "1/s", "internal-force PI integral gain (controller "
            "internal-force)", minimum=0.0),
+    Option("saturation", bool, False, help="bound the drives' current references by their "
+           "current limit and bus voltage, with anti-windup (motor.peak_current, bus_voltage)"),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
 )

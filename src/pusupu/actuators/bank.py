@@ -52,6 +52,11 @@ class BankMatrices:
         armature: :math:`dt` x ``velocity_gain``, the implicit mass per slider, shape (6,) [kg].
         position_branches: Branches on position servos, the first 5 (branch 6 force-commanded)
             or all 6.
+        current_limit: The drive's current limit [A], or ``None`` (no saturation).
+        voltage_limit: The drive's bus voltage [V] bounding :math:`R i + K_e \omega` (with
+            ``current_limit``).
+        resistance: Winding resistance R [ohm] (for the voltage limit).
+        emf_constant: Back-EMF constant K_e [V s/rad] (for the voltage limit).
     """
 
     dt: float
@@ -70,10 +75,14 @@ class BankMatrices:
     velocity_gain: np.ndarray
     armature: np.ndarray
     position_branches: int = 5
+    current_limit: float | None = None
+    voltage_limit: float = 0.0
+    resistance: float = 0.0
+    emf_constant: float = 0.0
 
     @classmethod
     def from_params(cls, motor: MotorParams, gains: ControllerParams, dt: float,
-                    position_branches: int = 5) -> BankMatrices:
+                    position_branches: int = 5, saturation: bool = False) -> BankMatrices:
         """Discretise the servos and actuators for a step ``dt`` [s] (exact ZOH).
 
         Args:
@@ -81,6 +90,8 @@ class BankMatrices:
             gains: Servo gains (paper Table 4).
             dt: Step [s].
             position_branches: 5 (branch 6 force-commanded, the paper's hybrid scheme) or 6.
+            saturation: Bound the current reference by the drive's current and bus-voltage
+                limits (``motor.peak_current``, ``motor.bus_voltage``).
         """
         if position_branches not in (5, 6):
             raise ValueError(f"position_branches must be 5 or 6, got {position_branches!r}")
@@ -100,7 +111,10 @@ class BankMatrices:
                    speed_tv=tv, phi=blk.phi.copy(), gamma=blk.gamma.copy(),
                    psi2=blk.psi[2].copy(), lam2=lam2, speed_gain=g, current_per_velocity=b,
                    force_per_current_ref=per_iref, velocity_gain=velocity_gain,
-                   armature=h * velocity_gain, position_branches=position_branches)
+                   armature=h * velocity_gain, position_branches=position_branches,
+                   current_limit=motor.peak_current if saturation else None,
+                   voltage_limit=motor.bus_voltage, resistance=motor.resistance,
+                   emf_constant=motor.torque_constant)
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,9 +183,14 @@ class ActuatorBank:
         self._kp, self._kv, self._tv = m.position_kp, m.speed_kv, m.speed_tv
         self._phi_t, self._gamma_t = m.phi.T.copy(), m.gamma.T.copy()
         self._psi2, self._lam2 = m.psi2, m.lam2
-        self._b = m.current_per_velocity
+        self._b = self._b_step = m.current_per_velocity
         self._g = m.speed_gain
         self._p = p = m.position_branches
+        self._limit = m.current_limit
+        #: Branches whose current reference sat on a drive limit in the last step (6,).
+        self.saturated = np.zeros(6, dtype=bool)
+        #: dF/dv+ of the last prepared step [N s/m] (6,): ``velocity_gain`` unless saturated.
+        self.step_gain = m.velocity_gain
         self._per_iref = m.force_per_current_ref
         self.velocity_gain = m.velocity_gain
         self.armature = m.armature
@@ -219,13 +238,46 @@ class ActuatorBank:
         self._f0 = self._fpa * (self._x @ self._psi2) + self._per_iref * self._i0
         return self._f0
 
+    def limit(self, v: np.ndarray) -> np.ndarray:
+        r"""Bound the prepared step's current references by the drive's limits; the new f0 [N].
+
+        Called after :meth:`prepare` with the slider velocities at the start of the step
+        v (6,) [m/s]. The reference the step will hold, :math:`i_0 - b v^+`, is predicted at
+        :math:`v^+ \approx v`; a branch whose prediction leaves
+        :math:`[\max(-I_{max}, (-V_{bus} - K_e\omega)/R), \min(I_{max}, (V_{bus} - K_e\omega)/R)]`
+        (the current limit, and the bus voltage less the back-EMF over the winding's steady
+        resistance: L/R = 21 us is far below a step) holds the bound for the step, so its
+        force no longer depends on :math:`v^+` through the servo (:attr:`step_gain` drops the
+        servo part) and its speed integral is frozen (anti-windup by conditional
+        integration). Without a limit (``current_limit=None``) nothing changes.
+        """
+        if self._limit is None:
+            return self._f0
+        m = self.matrices
+        w = self._r * v
+        hi = np.minimum(self._limit, (m.voltage_limit - m.emf_constant * w) / m.resistance)
+        lo = np.maximum(-self._limit, (-m.voltage_limit - m.emf_constant * w) / m.resistance)
+        pred = self._i0 - self._b * v
+        sat = (pred > hi) | (pred < lo)
+        self.saturated = sat
+        if not sat.any():
+            self.step_gain = m.velocity_gain
+            return self._f0
+        self._i0 = np.where(sat, np.clip(pred, lo, hi), self._i0)
+        self._b_step = np.where(sat, 0.0, self._b)
+        self.step_gain = self._per_iref * self._b_step - self._fpa * self._lam2[1] * self._r
+        self._f0 = self._fpa * (self._x @ self._psi2) + self._per_iref * self._i0
+        return self._f0
+
     def commit(self, v_new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Step part 2: advance with the new slider velocities (6,) [m/s].
 
         Returns:
             (step-mean electromagnetic forces (6,) [N], end-of-step currents (6,) [A]).
         """
-        i_held = self._i0 - self._b * v_new
+        sat = self.saturated
+        b = self._b_step if sat.any() else self._b
+        i_held = self._i0 - b * v_new
         w = self._r * v_new
         g = self._gamma_t
         mean_i = self._x @ self._psi2 + self._lam2[0] * i_held + self._lam2[1] * w
@@ -233,5 +285,6 @@ class ActuatorBank:
         x += i_held[:, None] * g[0]
         x += w[:, None] * g[1]
         self._x = x
-        self._xw = self._xw + self.dt * (self._e0 - (1.0 + self._kp * self.dt) * w[:self._p])
+        xw = self._xw + self.dt * (self._e0 - (1.0 + self._kp * self.dt) * w[:self._p])
+        self._xw = np.where(sat[:self._p], self._xw, xw) if sat.any() else xw
         return self._fpa * mean_i, x[:, 2].copy()

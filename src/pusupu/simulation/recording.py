@@ -7,7 +7,7 @@ into a :class:`~pusupu.simulation.SimulationResult` and a divergence into the sa
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,6 +47,9 @@ class EngineOutput:
         max_excess: Largest excursion of each active T–S input beyond its training range
             (n_a,) [input units] (empty without a T–S feedback).
         divergence: What stopped the run, or ``None`` when it completed.
+        saturated_steps: Control periods in which each drive sat on its limit (6,) (all 0
+            without ``saturation``).
+        first_saturation: Time of each drive's first saturated step (6,) [s], inf if none.
     """
 
     t: np.ndarray
@@ -60,6 +63,8 @@ class EngineOutput:
     uncovered_steps: int
     max_excess: np.ndarray
     divergence: Divergence | None
+    saturated_steps: np.ndarray = field(default_factory=lambda: np.zeros(6, dtype=int))
+    first_saturation: np.ndarray = field(default_factory=lambda: np.full(6, np.inf))
 
 
 class Recorder:
@@ -77,6 +82,8 @@ class Recorder:
         self.clamped_steps = 0
         self.uncovered_steps = 0
         self.max_excess = np.zeros(0)
+        self.saturated_steps = np.zeros(6, dtype=int)
+        self.first_saturation = np.full(6, np.inf)
 
     def add(self, t: float, pose: np.ndarray, sliders: np.ndarray, forces: np.ndarray,
             cmd6: float, currents: np.ndarray, closure: float) -> None:
@@ -97,6 +104,12 @@ class Recorder:
         self.max_excess = excess if self.max_excess.size == 0 else np.maximum(self.max_excess,
                                                                               excess)
 
+    def saturated(self, t: float, branches: np.ndarray) -> None:
+        """Count a step at time t [s] in which ``branches`` (6,) bool sat on a drive limit."""
+        self.saturated_steps += branches
+        self.first_saturation = np.where(branches & np.isinf(self.first_saturation), t,
+                                         self.first_saturation)
+
     def output(self, divergence: Divergence | None) -> EngineOutput:
         """The samples recorded so far."""
         m = self.k
@@ -105,4 +118,6 @@ class Recorder:
                             command6=self.command6[:m].copy(), currents=self.currents[:m].copy(),
                             closure=self.closure[:m].copy(), clamped_steps=self.clamped_steps,
                             uncovered_steps=self.uncovered_steps,
-                            max_excess=self.max_excess.copy(), divergence=divergence)
+                            max_excess=self.max_excess.copy(), divergence=divergence,
+                            saturated_steps=self.saturated_steps.copy(),
+                            first_saturation=self.first_saturation.copy())

@@ -45,6 +45,10 @@ class SimulationResult:
         feedback_clamped_steps: Control periods whose T–S feedback input (the measured pose)
             was outside the model's training range and was clamped (fuzzy-PI only).
         feedback_uncovered_steps: Control periods whose T–S input fired no stored rule.
+        saturated_steps: Control periods in which each drive sat on its current or voltage
+            limit (6 ints; zeros without ``settings.saturation``).
+        first_saturation: Time of each drive's first saturated step [s], ``None`` if never
+            (6 values).
     """
 
     t: np.ndarray
@@ -65,6 +69,8 @@ class SimulationResult:
     error: str = ""
     feedback_clamped_steps: int = 0
     feedback_uncovered_steps: int = 0
+    saturated_steps: tuple[int, ...] = (0,) * 6
+    first_saturation: tuple[float | None, ...] = (None,) * 6
 
     @property
     def realtime_factor(self) -> float:
@@ -85,6 +91,8 @@ class SimulationResult:
                 "wall_s": self.wall_s, "completed": self.completed, "error": self.error,
                 "feedback_clamped_steps": self.feedback_clamped_steps,
                 "feedback_uncovered_steps": self.feedback_uncovered_steps,
+                "saturated_steps": list(self.saturated_steps),
+                "first_saturation": list(self.first_saturation),
                 "format": "pusupu.SimulationResult/1"}
         arrays = {k: getattr(self, k) for k in _ARRAY_FIELDS}
         # The viewer reads `pose` and `robot_fingerprint` directly.
@@ -125,10 +133,13 @@ class SimulationResult:
         except SettingError as exc:
             raise InputError(f"{p}: {exc}") from None
         _check_arrays(p, arrays)
-        return cls(**arrays, settings=settings, robot_fingerprint=meta["robot_fingerprint"],
+        steps, first = _saturation_meta(p, meta)
+        fields: dict[str, Any] = dict(arrays)
+        return cls(**fields, settings=settings, robot_fingerprint=meta["robot_fingerprint"],
                    wall_s=meta["wall_s"], completed=meta["completed"], error=meta["error"],
                    feedback_clamped_steps=meta["feedback_clamped_steps"],
-                   feedback_uncovered_steps=meta["feedback_uncovered_steps"])
+                   feedback_uncovered_steps=meta["feedback_uncovered_steps"],
+                   saturated_steps=steps, first_saturation=first)
 
 
 #: Metadata entries of a result file: type, and whether an older file may lack it (default).
@@ -139,6 +150,23 @@ _META = {"settings": (dict, None), "robot_fingerprint": (str, None), "wall_s": (
 _COLUMNS = {"t": None, "pose_desired": 5, "pose_actual": 5, "slider_ref": 6, "sliders": 6,
             "forces_actual": 6, "forces_theory": 6, "internal_direction": 6, "command6": None,
             "currents": 6, "closure_residual": None}
+
+
+def _saturation_meta(p: Path, meta: dict[str, Any]) -> tuple[tuple[int, ...],
+                                                               tuple[float | None, ...]]:
+    """The saturation counts of a result file (zeros and ``None`` for a file without them)."""
+    steps = meta.get("saturated_steps", [0] * 6)
+    first = meta.get("first_saturation", [None] * 6)
+    if not (isinstance(steps, list) and len(steps) == 6
+            and all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in steps)):
+        raise InputError(f"{p}: field 'meta.saturated_steps': expected 6 counts >= 0, got "
+                         f"{steps!r:.60}")
+    if not (isinstance(first, list) and len(first) == 6 and all(
+            v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)
+                          and math.isfinite(v) and v >= 0) for v in first)):
+        raise InputError(f"{p}: field 'meta.first_saturation': expected 6 times >= 0 [s] or "
+                         f"null, got {first!r:.60}")
+    return tuple(steps), tuple(None if v is None else float(v) for v in first)
 
 
 def _read_meta(p: Path, text: str) -> dict[str, Any]:
@@ -164,6 +192,7 @@ def _read_meta(p: Path, text: str) -> dict[str, Any]:
         if not ok:
             raise InputError(f"{p}: field 'meta.{key}': expected {kind.__name__}, got {v!r:.60}")
         out[key] = float(v) if kind is float else v
+    out.update({k: meta[k] for k in ("saturated_steps", "first_saturation") if k in meta})
     return out
 
 

@@ -114,7 +114,9 @@ def assemble(sc: Scenario, out: EngineOutput, wall: float) -> SimulationResult:
         command6=out.command6, currents=out.currents, closure_residual=out.closure,
         settings=sc.settings, robot_fingerprint=sc.robot_fingerprint, wall_s=wall,
         completed=out.divergence is None, error=error,
-        feedback_clamped_steps=out.clamped_steps, feedback_uncovered_steps=out.uncovered_steps)
+        feedback_clamped_steps=out.clamped_steps, feedback_uncovered_steps=out.uncovered_steps,
+        saturated_steps=tuple(int(n) for n in out.saturated_steps),
+        first_saturation=tuple(None if np.isinf(t) else float(t) for t in out.first_saturation))
 
 
 def _warn_feedback(sc: Scenario, out: EngineOutput) -> None:

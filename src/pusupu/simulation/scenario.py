@@ -433,7 +433,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         raise InputError("plant_robot must have the same geometry as robot (only masses and "
                          "motor data may differ): the trajectory and sliders are the model's")
     servoed = 6 if s.controller in ALL_POSITION_CONTROLLERS else 5
-    matrices = _bank_matrices(plant_r.params.motor, gains, dt, servoed)
+    matrices = _bank_matrices(plant_r.params.motor, gains, dt, servoed, s.saturation)
     F0 = F_theory[0].copy()  # at rest, so the static min-norm solution
     state0 = BankState.at_rest(F0, plant_r.params.motor, gains, servoed)
     internal = None

@@ -91,6 +91,10 @@ class SimulationSettings:
             force of a 0.3 mm rail misfit at about 3 N after the start-up transient, against
             about 70 N with the paper's branch-6 gains (0.05, 1.2 1/s); 1000 1/s diverges
             (measured 2026-12-23, docs/redundancy.md).
+        saturation: Bound every drive's current reference by its current limit and its bus
+            voltage less the back-EMF (``motor.peak_current``, ``motor.bus_voltage``), with
+            the speed integrators frozen while saturated (anti-windup). Off by default (the
+            paper's drives never saturate; earlier results stay bit for bit).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
             needs the ``mujoco`` extra). Controllers, theory and models are the same.
@@ -127,6 +131,7 @@ class SimulationSettings:
     amplitude_scale: float = _declared("amplitude_scale")
     internal_kp: float = _declared("internal_kp")
     internal_ki: float = _declared("internal_ki")
+    saturation: bool = _declared("saturation")
     plant: str = _declared("plant")
 
     def __post_init__(self) -> None:

@@ -62,6 +62,7 @@ class ClosedLoop:
         self._m_rot_dt = sc.plant.rotor_inertia / sc.dt
         self._ctl = branch6_controller(sc)
         self._servoed = sc.actuators.position_branches
+        self._saturation = sc.actuators.current_limit is not None
         self._internal = (None if sc.internal is None else ForceController(
             ForceGains(kp=sc.internal.kp, ki=sc.internal.ki), sc.dt, entry="current"))
         self._line = (DelayLine(b6.delay.samples * sc.dt, sc.dt, initial=b6.delay.initial,
@@ -103,7 +104,13 @@ class ClosedLoop:
                                    speed[k1] if speed is not None else None, extra)
         else:
             f0 = self._hybrid_forces(k, sl)
-        self._advance(f0, vs, k1)
+        damping = None
+        if self._saturation:  # the drives' limits at the start velocity (ActuatorBank.limit)
+            f0 = self._act.limit(vs)
+            if self._act.saturated.any():
+                damping = self._act.step_gain
+                self._rec.saturated(k1 * sc.dt, self._act.saturated)
+        self._advance(f0, vs, k1, damping)
 
     def _hybrid_forces(self, k: int, sl: np.ndarray) -> np.ndarray:
         """f0 of the paper's hybrid scheme: branches 1-5 servoed, branch 6 its force law."""
@@ -130,10 +137,11 @@ class ClosedLoop:
         return self._act.prepare(sc.slider_ref[k1], sl[:5], self._cmd,
                                  speed[k1] if speed is not None else None)
 
-    def _advance(self, f0: np.ndarray, vs: np.ndarray, k1: int) -> None:
+    def _advance(self, f0: np.ndarray, vs: np.ndarray, k1: int,
+                 damping: np.ndarray | None) -> None:
         """The plant's step, the actuators' commit, the checks and the record."""
         sc, pl, rec = self.scenario, self.plant, self._rec
-        pl.step(f0)
+        pl.step(f0, damping)
         vs_new = pl.slider_velocities()
         f_em, self._currents = self._act.commit(vs_new)
         self._forces = f_em - self._m_rot_dt * (vs_new - vs)

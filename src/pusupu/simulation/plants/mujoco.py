@@ -48,6 +48,8 @@ class MujocoLoopPlant:
         pm = spec.model
         self.mujoco = MujocoPlant(pm.robot, mj)
         self._base = pm.slider_armature  # rotor + the servos' dt G
+        self._rotor = spec.rotor_inertia
+        self._written = False
         self.mujoco.set_slider_armature(self._base)
         self._q0 = spec.q0[pm.tree_q_indices]
         self._v0 = spec.v0[pm.tree_v_indices]
@@ -75,14 +77,27 @@ class MujocoLoopPlant:
         """Platform pose (5,) [m, rad] from the middle branch's joints."""
         return self.mujoco.pose()
 
-    def step(self, f0: np.ndarray) -> None:
-        """One ``mj_step`` under ``f0 - G v`` (G implicit through the armature)."""
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+        """One ``mj_step`` under ``f0 - G v`` (G implicit through the armature).
+
+        Args:
+            f0: Slider forces at zero new velocity (6,) [N].
+            damping: This step's G (6,) [N s/m] when a drive saturated, else ``None``.
+        """
         vs = self.mujoco.slider_velocities()
-        u = f0 - self._damping * vs
+        base = self._base
+        if damping is None:
+            u = f0 - self._damping * vs
+        else:
+            u = f0 - damping * vs
+            base = self._rotor + self._dt * damping
         if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
             force, slope = self._friction.force_and_slope(vs)
             u += force
-            self.mujoco.set_slider_armature(self._base + self._dt * slope)
+            self.mujoco.set_slider_armature(base + self._dt * slope)
+        elif damping is not None or self._written:
+            self.mujoco.set_slider_armature(base)
+            self._written = damping is not None
         self.mujoco.apply_slider_forces(u)
         self.mujoco.step()
 

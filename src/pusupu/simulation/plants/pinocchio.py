@@ -42,10 +42,11 @@ class PinocchioPlant:
         self._sq, self._sv, self._mq = spec.slider_q, spec.slider_v, spec.middle_q
         self._tau = np.zeros(self._pm.model.nv)
         self._friction = spec.friction
-        if self._friction is not None:  # the armature of each step: the plant's + dt s(v)
-            assert spec.armature is not None
-            self._armature = spec.armature.copy()
-            self._base = spec.armature[self._sv].copy()
+        assert spec.armature is not None
+        # The armature of a step: rotor + dt G (the plant's own) [+ dt s(v) with friction].
+        self._armature = spec.armature.copy()
+        self._base = spec.armature[self._sv].copy()
+        self._written = False
         self.reset()
 
     def reset(self) -> None:
@@ -66,17 +67,35 @@ class PinocchioPlant:
         """Platform pose (5,) [m, rad] from the middle branch's joints."""
         return middle_pose(self.q[self._mq])
 
-    def step(self, f0: np.ndarray) -> None:
-        """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature)."""
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+        """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature).
+
+        Args:
+            f0: Slider forces at zero new velocity (6,) [N].
+            damping: This step's G (6,) [N s/m] when a drive saturated, else ``None`` (the
+                G the plant was built with).
+        """
         sv, tau = self._sv, self._tau
         vs = self.v[sv]
-        tau[sv] = f0 - self._damping * vs
+        base = self._base
+        if damping is None:
+            tau[sv] = f0 - self._damping * vs
+        else:  # the rotor's armature + this step's dt G
+            tau[sv] = f0 - damping * vs
+            base = self.spec.rotor_inertia + self._dt * damping
         if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
             force, slope = self._friction.force_and_slope(vs)
             tau[sv] += force
-            self._armature[sv] = self._base + self._dt * slope
-            self._pm.model.armature = self._armature
+            self._armature[sv] = base + self._dt * slope
+            self._write_armature()
+        elif damping is not None or self._written:
+            self._armature[sv] = base
+            self._write_armature()
         self.q, self.v = self._pm.advance(self.q, self.v, tau, self._dt)
+
+    def _write_armature(self) -> None:
+        self._pm.model.armature = self._armature
+        self._written = True
 
     def closure_gap(self) -> float:
         """Largest tip-to-hinge distance of the last constraint solve [m]."""
@@ -88,5 +107,6 @@ class PinocchioPlant:
 
     def close(self) -> None:
         """Leave the scenario's model with the armature it was built with."""
-        if self._friction is not None:
+        if self._written:
             self._pm.model.armature = self.spec.armature
+            self._written = False

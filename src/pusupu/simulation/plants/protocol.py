@@ -47,8 +47,12 @@ class Plant(Protocol):
         controller sees), not from the plant's own geometry.
         """
 
-    def step(self, f0: np.ndarray) -> None:
-        r"""Advance one control period under slider forces :math:`f_0 - G v^+` [N], f0 (6,)."""
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+        r"""Advance one control period under slider forces :math:`f_0 - G v^+` [N], f0 (6,).
+
+        ``damping`` is this step's G (6,) [N s/m] when it differs from the one the plant was
+        built with (a drive saturated this step), ``None`` otherwise.
+        """
 
     def closure_gap(self) -> float:
         """Largest tip-to-hinge distance of the six loops at the last solved state [m]."""
