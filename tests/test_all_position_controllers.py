@@ -106,5 +106,5 @@ def test_json_reports_the_internal_force(runs):
 
 def test_compiled_engine_refuses_until_it_has_them(robot):
     """The compiled engine names the controller it does not run."""
-    with pytest.raises(InputError, match="'position' needs the Python engine"):
+    with pytest.raises(InputError, match="does not run controller 'position'"):
         simulate(robot, SimulationSettings(controller="position", duration=0.01), engine="core")

@@ -96,9 +96,9 @@ def test_any_object_of_the_protocol_is_a_plant(robot):
         def __getattr__(self, attr):
             return getattr(self.inner, attr)
 
-        def step(self, f0):
+        def step(self, f0, damping=None, wrench=None):
             self.steps += 1
-            self.inner.step(f0)
+            self.inner.step(f0, damping, wrench)
 
     plant = Counting(make_plant(sc))
     out = python.run(sc, plant=plant)
@@ -130,11 +130,11 @@ def test_loop_stepped_by_hand_equals_run(robot):
 
 def test_engine_resolution_and_refusals(robot):
     """No engine: core for Pinocchio, python for MuJoCo; core with MuJoCo is a named error."""
-    assert resolve_engine(None, "pinocchio") == "core"
-    assert resolve_engine(None, "mujoco") == "python"
-    assert resolve_engine("python", "pinocchio") == "python"
     s = SimulationSettings(controller="force-pi", duration=0.01, plant="mujoco")
-    with pytest.raises(InputError, match="engine 'core' has no 'mujoco' plant"):
+    assert resolve_engine(None, SimulationSettings()) == "core"
+    assert resolve_engine(None, s) == "python"
+    assert resolve_engine("python", SimulationSettings()) == "python"
+    with pytest.raises(InputError, match="engine 'core' does not run the 'mujoco' plant"):
         simulate(robot, s, engine="core")
     with pytest.raises(InputError, match="plant_settings"):
         simulate(robot, dataclasses.replace(s, plant="pinocchio"), engine="core",
@@ -154,4 +154,4 @@ def test_cli_runs_the_mujoco_plant(capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["settings"]["plant"] == "mujoco" and len(out["E"]) == 6
     assert main([*args, "--plant", "mujoco", "--engine", "core"]) == 2
-    assert "engine 'core' has no 'mujoco' plant" in capsys.readouterr().err
+    assert "engine 'core' does not run the 'mujoco' plant" in capsys.readouterr().err

@@ -254,7 +254,7 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
                  "inertia_feedforward", "reading", "speed_scale", "amplitude_scale",
                  "sensor_bandwidth", "sensor_bias", "sensor_quantum", "force_noise", "seed",
                  "friction_viscous", "friction_coulomb", "friction_speed", "internal_kp",
-                 "internal_ki", "saturation", "plant"):
+                 "internal_ki", "saturation", "wrench", "wrench_file", "tool_mass", "plant"):
         _setting(p, name)
     p.add_argument("--engine", default=None, choices=ENGINES,
                    help=f"closed-loop engine (default {DEFAULT_ENGINE} for the pinocchio plant, "
@@ -321,7 +321,7 @@ def _simulate(args: argparse.Namespace) -> int:
         return 0
     print(f"{settings.controller}: {res.t[-1]:.2f} s simulated in {res.wall_s:.2f} s "
           f"(real-time factor {res.realtime_factor:.1f}, "
-          f"{resolve_engine(args.engine, settings.plant)} engine, {settings.plant} plant)")
+          f"{resolve_engine(args.engine, settings)} engine, {settings.plant} plant)")
     print("  E per branch [N]: " + ", ".join(f"{e:.3f}" for e in m.E))
     print(f"  peak internal force {m.peak_internal_force:.2f} N, peak |F| {m.peak_force:.1f} N")
     print(f"  max slider error (branches 1-5) {1e3 * m.max_position_error:.3f} mm, max closure "

@@ -334,6 +334,15 @@ SETTINGS: dict[str, Option] = options_table(
            "internal-force)", minimum=0.0),
     Option("saturation", bool, False, help="bound the drives' current references by their "
            "current limit and bus voltage, with anti-windup (motor.peak_current, bus_voltage)"),
+    Option("wrench", tuple, None, help="constant external wrench on the platform, frame A: "
+           "force at O_B [N], moment about O_B [N m] (plant only)", optional=True,
+           elements=tuple(Option(c, float, unit="N" if c[0] == "f" else "N m")
+                          for c in ("fx", "fy", "fz", "mx", "my", "mz"))),
+    Option("wrench_file", str, None, help="a TOML/CSV time profile of the platform wrench "
+           "(columns t, fx, fy, fz, mx, my, mz; added to --wrench)", optional=True,
+           pattern=r".+\.(toml|csv|TOML|CSV)", example="a .toml or .csv wrench file"),
+    Option("tool_mass", float, 0.0, "kg", "point mass carried at the platform origin O_B "
+           "(plant only: its weight and inertia)", minimum=0.0),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
 )

@@ -674,6 +674,32 @@ class PinocchioModel(InverseDynamicsModel):
             tau += J.T @ np.concatenate([f[0], mo[0]])
         return tau
 
+    def platform_wrench_torques(self, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """Tree generalised forces J_P^T w of a platform wrench, unchecked (a hot path).
+
+        Args:
+            q: Tree positions (nq,).
+            wrench: Force at O_B [N] then moment about O_B [N m], frame A, shape (6,).
+
+        Returns:
+            The generalised forces (nv,) [N, N m] (what :meth:`joint_torques` adds).
+        """
+        pin.computeJointJacobians(self.model, self.data, q)
+        J = pin.getJointJacobian(self.model, self.data, self._platform_id,
+                                 pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return J.T @ wrench
+
+    def add_platform_point_mass(self, mass: float) -> None:
+        """Add a point mass [kg] at the platform origin O_B (a tool) to the platform body.
+
+        Raises:
+            InputError: A mass that is negative or not finite.
+        """
+        if not (math.isfinite(mass) and mass >= 0.0):
+            raise InputError(f"tool mass must be finite and >= 0 kg, got {mass!r}")
+        point = pin.Inertia(float(mass), np.zeros(3), np.zeros((3, 3)))
+        self.model.inertias[self._platform_id] = self.model.inertias[self._platform_id] + point
+
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, u: np.ndarray,
                          wrench: PlatformWrench | None = None,
                          tau_extra: np.ndarray | None = None,

@@ -323,6 +323,51 @@ class MujocoPlant(InverseDynamicsModel):
         """``mj_forward``: positions, closure sites and forces of the current state."""
         mujoco.mj_forward(self.model, self.data)
 
+    def apply_platform_wrench(self, wrench: np.ndarray) -> None:
+        """Add a platform wrench (6,) to ``qfrc_applied``: force at O_B [N], moment [N m], frame A.
+
+        The Jacobian is that of the current positions (kinematics recomputed first), as the
+        Pinocchio plant's; call after :meth:`apply_slider_forces`, before :meth:`step`.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        point = np.array(d.xpos[self._platform_body])
+        mujoco.mj_applyFT(m, d, np.asarray(wrench[:3], dtype=float),
+                          np.asarray(wrench[3:], dtype=float), point, self._platform_body,
+                          d.qfrc_applied)
+
+    def add_platform_point_mass(self, mass: float) -> None:
+        """Add a point mass [kg] at the platform origin O_B (a tool) to the platform body.
+
+        Mass, centre of mass and the principal inertia of the body are recombined exactly
+        (parallel-axis theorem); MuJoCo's derived constants are recomputed.
+
+        Raises:
+            InputError: A mass that is negative or not finite.
+        """
+        if not (math.isfinite(mass) and mass >= 0.0):
+            raise InputError(f"tool mass must be finite and >= 0 kg, got {mass!r}")
+        m, b = self.model, self._platform_body
+        m0, c0, inertia0 = self.body_inertia(PLATFORM_JOINT)
+        total = m0 + mass
+        c = m0 * c0 / total
+
+        def shift(mass_: float, r: np.ndarray) -> np.ndarray:
+            return mass_ * (float(r @ r) * np.eye(3) - np.outer(r, r))
+
+        inertia = inertia0 + shift(m0, c0 - c) + shift(mass, -c)
+        values, axes = np.linalg.eigh(inertia)
+        if np.linalg.det(axes) < 0:
+            axes[:, 0] = -axes[:, 0]
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, axes.reshape(-1))
+        m.body_mass[b] = total
+        m.body_ipos[b] = c
+        m.body_iquat[b] = quat
+        m.body_inertia[b] = values
+        mujoco.mj_setConst(m, self.data)
+
     def unstable(self) -> bool:
         """True once MuJoCo flagged a bad acceleration, position or velocity (NaN, huge)."""
         w = self.data.warning

@@ -37,8 +37,9 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             ``None`` means ``robot``. Theory, feed-forward, T–S and Smith models, preload and
             the servo check always use ``robot``.
         engine: ``"core"`` (the compiled engine) or ``"python"`` (the reference, any plant);
-            ``None``: :data:`pusupu.options.DEFAULT_ENGINE` for a plant the compiled engine
-            has (``settings.plant = "pinocchio"``), the Python engine for the others.
+            ``None``: :data:`pusupu.options.DEFAULT_ENGINE` when the compiled engine runs
+            what the settings ask (:func:`~pusupu.simulation.engines.core_lacks`), else the
+            Python engine.
         plant_settings: Set-up of a plant that takes one (a
             :class:`pusupu.peers.mujoco.MujocoSettings` for ``settings.plant = "mujoco"``;
             ``None``: its defaults at the control period). The Python engine only.
@@ -47,8 +48,8 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
         The recorded result.
 
     Raises:
-        InputError: Unknown engine or bad settings, or the compiled engine asked for a plant
-            it does not have (MuJoCo).
+        InputError: Unknown engine or bad settings, or the compiled engine asked for what it
+            does not run (the MuJoCo plant, say).
         CoreUnavailableError: ``engine="core"`` and the compiled extension cannot be loaded.
         DivergenceError: A closure residual, force, current or NaN crossed its bound; the
             error names the time and the quantity and carries the partial result (``.partial``).
@@ -58,8 +59,7 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
             during the run (the feedback was clamped), with the number of control periods.
         UncoveredInputWarning: Once, when it fell in grid cells never visited in training.
     """
-    plant = settings.plant if isinstance(settings, SimulationSettings) else "pinocchio"
-    name = resolve_engine(engine, plant)
+    name = resolve_engine(engine, settings if isinstance(settings, SimulationSettings) else None)
     if plant_settings is not None and name != "python":
         raise InputError("plant_settings: the compiled engine's plant takes none (they are "
                          "for a plant of the Python engine)")

@@ -48,6 +48,7 @@ from ..robot import Robot
 from ..trajectory_file import desired_path, max_slider_speed
 from ..urdf import robot_fingerprint
 from ..validation import require_memory
+from ..wrench_file import read_wrench
 from .settings import SimulationSettings, as_settings
 
 #: Peak memory of :func:`build_scenario` per control step [bytes]: 3.55 kB measured with
@@ -77,6 +78,8 @@ class PlantSpec:
             applies ``F_f(v)`` at the start velocity and sets the slider armature to
             ``armature + dt s(v)`` for that step (:mod:`pusupu.dynamics.friction`).
         armature: The model's armature without friction (nv,) [kg] (rotor + servos' dt G).
+        tool_mass: Point mass carried at the platform origin [kg], in ``model``'s platform
+            body already (0 for none).
     """
 
     model: PinocchioModel
@@ -88,6 +91,7 @@ class PlantSpec:
     rotor_inertia: float
     friction: SliderFriction | None = None
     armature: np.ndarray | None = None
+    tool_mass: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -257,6 +261,9 @@ class Scenario:
             feed-forward, or ``None``.
         branch6: The force-controlled branch (not run when all six sliders are servoed).
         internal: The internal-force PI of the ``internal-force`` controller, or ``None``.
+        wrench: External wrench on the platform per control instant (n_steps + 1, 6) [N, N m]
+            (force at O_B, moment about O_B, frame A; held over the step it starts), or
+            ``None``. The plant's only: theory and controllers do not see it.
         max_closure_m: Divergence bound on the loop-closure gap [m].
         max_force_n: Divergence bound on any screw force [N].
         max_current_a: Divergence bound on any q-axis current [A].
@@ -280,6 +287,7 @@ class Scenario:
     speed_ref: np.ndarray | None
     branch6: Branch6
     internal: InternalForceLaw | None
+    wrench: np.ndarray | None
     max_closure_m: float
     max_force_n: float
     max_current_a: float
@@ -358,9 +366,11 @@ def _feedback_model(robot: Robot, source: object) -> tuple[RuleTables | None, Fe
 
 
 def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
-           friction: SliderFriction | None) -> PlantSpec:
+           friction: SliderFriction | None, tool_mass: float = 0.0) -> PlantSpec:
     rotor = plant_robot.params.motor.reflected_inertia
     pm = PinocchioModel(plant_robot, slider_armature=rotor)
+    if tool_mass > 0.0:
+        pm.add_platform_point_mass(tool_mass)
     # The servos' implicit terms as armature, constant for a fixed step (the friction's slope
     # is added per step by the engines).
     pm.set_armature(pm.slider_armature + matrices.armature)
@@ -373,7 +383,19 @@ def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
                  slider_v=np.asarray(pm.slider_v_indices).copy(),
                  middle_q=np.array([m.joints[m.getJointId(n)].idx_q for n in middle]),
                  rotor_inertia=rotor, friction=friction,
-                 armature=np.array(m.armature, dtype=float))
+                 armature=np.array(m.armature, dtype=float), tool_mass=tool_mass)
+
+
+def _wrench(s: SimulationSettings, t: np.ndarray) -> np.ndarray | None:
+    """The platform wrench at the control instants t (M,) [s]: (M, 6), or ``None``."""
+    if s.wrench is None and s.wrench_file is None:
+        return None
+    w = np.zeros((t.size, 6))
+    if s.wrench is not None:
+        w += np.asarray(s.wrench, dtype=float)
+    if s.wrench_file is not None:
+        w += read_wrench(s.wrench_file).evaluate(t)
+    return w
 
 
 def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
@@ -486,12 +508,14 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     return Scenario(
         settings=s, robot_fingerprint=robot_fingerprint(robot), dt=dt, n_steps=n_steps,
         record_every=every,
-        plant=_plant(plant_r, matrices, pose_d[0], friction if friction.active else None),
+        plant=_plant(plant_r, matrices, pose_d[0], friction if friction.active else None,
+                     s.tool_mass),
         actuators=matrices,
         actuator_state=state0, initial_forces=F0,
         slider_ref=np.ascontiguousarray(s_ref[:, :servoed]),
         speed_ref=np.ascontiguousarray(v_ref[:, :servoed]) if s.speed_feedforward else None,
-        branch6=branch6, internal=internal, max_closure_m=s.max_closure_m,
+        branch6=branch6, internal=internal, wrench=_wrench(s, t_all),
+        max_closure_m=s.max_closure_m,
         max_force_n=s.max_force_n,
         max_current_a=s.max_current_a, pose_desired=pose_d, slider_ref_all=s_ref,
         forces_theory=F_theory, internal_direction=ident.internal_direction)

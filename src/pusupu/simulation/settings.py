@@ -95,6 +95,13 @@ class SimulationSettings:
             voltage less the back-EMF (``motor.peak_current``, ``motor.bus_voltage``), with
             the speed integrators frozen while saturated (anti-windup). Off by default (the
             paper's drives never saturate; earlier results stay bit for bit).
+        wrench: A constant external wrench on the platform in frame A, (fx, fy, fz [N] at O_B,
+            mx, my, mz [N m] about O_B), or ``None``. Plant only: the controllers, the theory
+            forces and the models do not know it.
+        wrench_file: A TOML or CSV time profile of the wrench (:mod:`pusupu.wrench_file`),
+            added to ``wrench``; or ``None``.
+        tool_mass: A point mass carried at the platform origin O_B [kg] (plant only: its
+            weight and its inertia; 0 for none).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
             needs the ``mujoco`` extra). Controllers, theory and models are the same.
@@ -132,6 +139,9 @@ class SimulationSettings:
     internal_kp: float = _declared("internal_kp")
     internal_ki: float = _declared("internal_ki")
     saturation: bool = _declared("saturation")
+    wrench: tuple[float, float, float, float, float, float] | None = _declared("wrench")
+    wrench_file: str | None = _declared("wrench_file")
+    tool_mass: float = _declared("tool_mass")
     plant: str = _declared("plant")
 
     def __post_init__(self) -> None:

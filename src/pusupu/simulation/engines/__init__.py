@@ -6,9 +6,10 @@ from collections.abc import Callable
 
 from ...compiled import build_info
 from ...errors import CoreUnavailableError, InputError
-from ...options import DEFAULT_ENGINE, ENGINES, PLANTS
+from ...options import ALL_POSITION_CONTROLLERS, DEFAULT_ENGINE, ENGINES
 from ..recording import EngineOutput
 from ..scenario import Scenario
+from ..settings import SimulationSettings
 from . import python
 
 Engine = Callable[[Scenario, bool], EngineOutput]
@@ -18,28 +19,39 @@ Engine = Callable[[Scenario, bool], EngineOutput]
 CORE_PLANTS = ("pinocchio",)
 
 
-def resolve_engine(engine: str | None, plant: str) -> str:
-    """The engine that runs a plant: ``engine``, or for ``None`` the default one that has it.
+def core_lacks(settings: SimulationSettings) -> str:
+    """What of ``settings`` the compiled engine does not run, in words ("" if it runs all)."""
+    if settings.plant not in CORE_PLANTS:
+        return f"the {settings.plant!r} plant"
+    if settings.controller in ALL_POSITION_CONTROLLERS:
+        return f"controller {settings.controller!r}"
+    if settings.saturation:
+        return "drive saturation"
+    if settings.wrench is not None or settings.wrench_file is not None:
+        return "a platform wrench"
+    return ""
+
+
+def resolve_engine(engine: str | None, settings: SimulationSettings | None = None) -> str:
+    """The engine that runs ``settings``: ``engine``, or for ``None`` the default that can.
 
     Args:
         engine: ``"core"``, ``"python"`` or ``None`` (:data:`~pusupu.options.DEFAULT_ENGINE`
-            for a plant the compiled engine has, else ``"python"``).
-        plant: The plant kind (``SimulationSettings.plant``).
+            when the compiled engine runs everything the settings ask, else ``"python"``).
+        settings: The run's settings (``None``: the defaults).
 
     Raises:
-        InputError: An unknown engine or plant, or the compiled engine asked for a plant it
-            does not have (the message says to use the Python engine).
+        InputError: An unknown engine, or the compiled engine asked for something it does not
+            run (the message names it and says to use the Python engine).
     """
-    if plant not in PLANTS:
-        raise InputError(f"plant: expected one of {PLANTS}, got {plant!r}")
+    lacks = core_lacks(settings if settings is not None else SimulationSettings())
     if engine is None:
-        return DEFAULT_ENGINE if plant in CORE_PLANTS else "python"
+        return "python" if lacks else DEFAULT_ENGINE
     if engine not in ENGINES:
         raise InputError(f"engine: expected one of {ENGINES}, got {engine!r}")
-    if engine == "core" and plant not in CORE_PLANTS:
-        raise InputError(f"engine 'core' has no {plant!r} plant (it has {CORE_PLANTS}): the "
-                         f"{plant} plant runs in the Python engine (engine='python', "
-                         f"--engine python, or leave the engine unset)")
+    if engine == "core" and lacks:
+        raise InputError(f"engine 'core' does not run {lacks}: use the Python engine "
+                         f"(engine='python', --engine python, or leave the engine unset)")
     return engine
 
 

@@ -20,6 +20,7 @@ from ...compiled import load
 from ...errors import InputError
 from ..recording import Divergence, EngineOutput
 from ..scenario import Scenario
+from . import core_lacks
 
 _core = load()  # CoreUnavailableError (an ImportError) when the extension is missing
 
@@ -30,12 +31,10 @@ def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
     Raises:
         InputError: The scenario's plant is not one the compiled engine has (Pinocchio's).
     """
-    if sc.settings.plant != "pinocchio":
-        raise InputError(f"engine 'core' has no {sc.settings.plant!r} plant: run it with the "
+    lacks = core_lacks(sc.settings)
+    if lacks:
+        raise InputError(f"engine 'core' does not run {lacks}: run the scenario with the "
                          f"Python engine (pusupu.simulation.engines.python)")
-    if sc.actuators.position_branches != 5:
-        raise InputError(f"engine 'core' runs the hybrid controllers only; controller "
-                         f"{sc.settings.controller!r} needs the Python engine")
     raw = _core.run_closed_loop(sc)
     div = raw["divergence"]
     out = EngineOutput(

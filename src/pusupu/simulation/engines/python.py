@@ -141,7 +141,8 @@ class ClosedLoop:
                  damping: np.ndarray | None) -> None:
         """The plant's step, the actuators' commit, the checks and the record."""
         sc, pl, rec = self.scenario, self.plant, self._rec
-        pl.step(f0, damping)
+        wrench = sc.wrench
+        pl.step(f0, damping, None if wrench is None else wrench[k1 - 1])
         vs_new = pl.slider_velocities()
         f_em, self._currents = self._act.commit(vs_new)
         self._forces = f_em - self._m_rot_dt * (vs_new - vs)

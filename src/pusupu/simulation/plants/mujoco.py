@@ -47,6 +47,8 @@ class MujocoLoopPlant:
                              f"period dt ({dt} s)")
         pm = spec.model
         self.mujoco = MujocoPlant(pm.robot, mj)
+        if spec.tool_mass > 0.0:
+            self.mujoco.add_platform_point_mass(spec.tool_mass)
         self._base = pm.slider_armature  # rotor + the servos' dt G
         self._rotor = spec.rotor_inertia
         self._written = False
@@ -77,12 +79,14 @@ class MujocoLoopPlant:
         """Platform pose (5,) [m, rad] from the middle branch's joints."""
         return self.mujoco.pose()
 
-    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
+             wrench: np.ndarray | None = None) -> None:
         """One ``mj_step`` under ``f0 - G v`` (G implicit through the armature).
 
         Args:
             f0: Slider forces at zero new velocity (6,) [N].
             damping: This step's G (6,) [N s/m] when a drive saturated, else ``None``.
+            wrench: Platform wrench (6,) [N, N m] at O_B in frame A, or ``None``.
         """
         vs = self.mujoco.slider_velocities()
         base = self._base
@@ -99,6 +103,8 @@ class MujocoLoopPlant:
             self.mujoco.set_slider_armature(base)
             self._written = damping is not None
         self.mujoco.apply_slider_forces(u)
+        if wrench is not None:
+            self.mujoco.apply_platform_wrench(wrench)
         self.mujoco.step()
 
     def closure_gap(self) -> float:

@@ -47,6 +47,7 @@ class PinocchioPlant:
         self._armature = spec.armature.copy()
         self._base = spec.armature[self._sv].copy()
         self._written = False
+        self._loaded = False
         self.reset()
 
     def reset(self) -> None:
@@ -67,21 +68,30 @@ class PinocchioPlant:
         """Platform pose (5,) [m, rad] from the middle branch's joints."""
         return middle_pose(self.q[self._mq])
 
-    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
+             wrench: np.ndarray | None = None) -> None:
         """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature).
 
         Args:
             f0: Slider forces at zero new velocity (6,) [N].
             damping: This step's G (6,) [N s/m] when a drive saturated, else ``None`` (the
                 G the plant was built with).
+            wrench: Platform wrench (6,) [N, N m] at O_B in frame A, or ``None``.
         """
         sv, tau = self._sv, self._tau
+        if wrench is not None:  # J_P^T w at the step's start positions
+            tau[:] = self._pm.platform_wrench_torques(self.q, wrench)
+        elif self._loaded:
+            tau[:] = 0.0
+        self._loaded = wrench is not None
         vs = self.v[sv]
         base = self._base
-        if damping is None:
-            tau[sv] = f0 - self._damping * vs
-        else:  # the rotor's armature + this step's dt G
-            tau[sv] = f0 - damping * vs
+        slider = f0 - (self._damping if damping is None else damping) * vs
+        if wrench is None:
+            tau[sv] = slider
+        else:  # the sliders' share of J_P^T w plus their forces
+            tau[sv] += slider
+        if damping is not None:  # the rotor's armature + this step's dt G
             base = self.spec.rotor_inertia + self._dt * damping
         if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
             force, slope = self._friction.force_and_slope(vs)

@@ -47,11 +47,14 @@ class Plant(Protocol):
         controller sees), not from the plant's own geometry.
         """
 
-    def step(self, f0: np.ndarray, damping: np.ndarray | None = None) -> None:
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
+             wrench: np.ndarray | None = None) -> None:
         r"""Advance one control period under slider forces :math:`f_0 - G v^+` [N], f0 (6,).
 
         ``damping`` is this step's G (6,) [N s/m] when it differs from the one the plant was
-        built with (a drive saturated this step), ``None`` otherwise.
+        built with (a drive saturated this step), ``None`` otherwise. ``wrench`` is an
+        external wrench on the platform held over the step (6,): force at O_B [N], moment
+        about O_B [N m], frame A; ``None`` for none.
         """
 
     def closure_gap(self) -> float:
