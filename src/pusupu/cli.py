@@ -254,7 +254,8 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
                  "inertia_feedforward", "reading", "speed_scale", "amplitude_scale",
                  "sensor_bandwidth", "sensor_bias", "sensor_quantum", "force_noise", "seed",
                  "friction_viscous", "friction_coulomb", "friction_speed", "internal_kp",
-                 "internal_ki", "saturation", "wrench", "wrench_file", "tool_mass", "plant"):
+                 "internal_ki", "saturation", "compliance", "wrench", "wrench_file",
+                 "tool_mass", "plant"):
         _setting(p, name)
     p.add_argument("--engine", default=None, choices=ENGINES,
                    help=f"closed-loop engine (default {DEFAULT_ENGINE} for the pinocchio plant, "

@@ -334,6 +334,8 @@ SETTINGS: dict[str, Option] = options_table(
            "internal-force)", minimum=0.0),
     Option("saturation", bool, False, help="bound the drives' current references by their "
            "current limit and bus voltage, with anti-windup (motor.peak_current, bus_voltage)"),
+    Option("compliance", bool, False, help="compliant ball-screw transmissions (motor "
+           "angle a state of its own; motor.screw_stiffness, screw_damping)"),
     Option("wrench", tuple, None, help="constant external wrench on the platform, frame A: "
            "force at O_B [N], moment about O_B [N m] (plant only)", optional=True,
            elements=tuple(Option(c, float, unit="N" if c[0] == "f" else "N m")

@@ -14,6 +14,7 @@ from .pmsm import (
     zoh_block,
 )
 from .protocol import TwoStageStep
+from .transmission import Transmission, TransmissionSpec
 
 __all__ = [
     "ActuatorBank",
@@ -24,6 +25,8 @@ __all__ = [
     "ImplicitForce",
     "PMSMActuator",
     "SensorSpec",
+    "Transmission",
+    "TransmissionSpec",
     "TwoStageStep",
     "ZOHBlock",
     "as_vector",

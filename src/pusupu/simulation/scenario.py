@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..actuators import BankMatrices, BankState, SensorSpec
+from ..actuators import BankMatrices, BankState, SensorSpec, TransmissionSpec
 from ..controllers.delay import delay_samples
 from ..controllers.servo import closed_loop_poles
 from ..controllers.smith_model import branch6_linear_model
@@ -73,7 +73,9 @@ class PlantSpec:
         slider_v: v indices of the six slider joints, int (6,).
         middle_q: q indices of the middle branch's joints (theta1, theta2, d, theta4,
             theta5), int (5,): the platform measurement.
-        rotor_inertia: Reflected rotor inertia J (2 pi / lead)^2 of the plant's motors [kg].
+        rotor_inertia: Reflected rotor inertia J (2 pi / lead)^2 of the plant's motors in the
+            slider armature [kg] (0 with a compliant transmission: the rotor is then the
+            transmission's own state, :class:`~pusupu.actuators.TransmissionSpec`).
         friction: The sliders' friction, or ``None`` (frictionless). When present, each step
             applies ``F_f(v)`` at the start velocity and sets the slider armature to
             ``armature + dt s(v)`` for that step (:mod:`pusupu.dynamics.friction`).
@@ -261,6 +263,7 @@ class Scenario:
             feed-forward, or ``None``.
         branch6: The force-controlled branch (not run when all six sliders are servoed).
         internal: The internal-force PI of the ``internal-force`` controller, or ``None``.
+        transmission: The compliant ball-screw transmissions, or ``None`` (rigid).
         wrench: External wrench on the platform per control instant (n_steps + 1, 6) [N, N m]
             (force at O_B, moment about O_B, frame A; held over the step it starts), or
             ``None``. The plant's only: theory and controllers do not see it.
@@ -287,6 +290,7 @@ class Scenario:
     speed_ref: np.ndarray | None
     branch6: Branch6
     internal: InternalForceLaw | None
+    transmission: TransmissionSpec | None
     wrench: np.ndarray | None
     max_closure_m: float
     max_force_n: float
@@ -366,14 +370,18 @@ def _feedback_model(robot: Robot, source: object) -> tuple[RuleTables | None, Fe
 
 
 def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
-           friction: SliderFriction | None, tool_mass: float = 0.0) -> PlantSpec:
-    rotor = plant_robot.params.motor.reflected_inertia
+           friction: SliderFriction | None, tool_mass: float = 0.0,
+           transmission: TransmissionSpec | None = None) -> PlantSpec:
+    rotor = plant_robot.params.motor.reflected_inertia if transmission is None else 0.0
     pm = PinocchioModel(plant_robot, slider_armature=rotor)
     if tool_mass > 0.0:
         pm.add_platform_point_mass(tool_mass)
     # The servos' implicit terms as armature, constant for a fixed step (the friction's slope
-    # is added per step by the engines).
-    pm.set_armature(pm.slider_armature + matrices.armature)
+    # is added per step by the engines); through a compliant transmission, the slider's G_s.
+    if transmission is None:
+        pm.set_armature(pm.slider_armature + matrices.armature)
+    else:
+        pm.set_armature(matrices.dt * transmission.slider_gain(matrices.velocity_gain))
     m = pm.model
     middle = ("m_u1", "m_u2", "m_slide", "m_u4", "m_u5")
     q0, v0, _ = pm.full_state(pose0[None])
@@ -505,16 +513,21 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
                                                        s.sensor_quantum),
                       reading=s.reading)
     friction = SliderFriction(s.friction_viscous, s.friction_coulomb, s.friction_speed)
+    pm_ = plant_r.params.motor
+    transmission = (TransmissionSpec(stiffness=pm_.screw_stiffness, damping=pm_.screw_damping,
+                                     rotor_mass=pm_.reflected_inertia, dt=dt)
+                    if s.compliance else None)
     return Scenario(
         settings=s, robot_fingerprint=robot_fingerprint(robot), dt=dt, n_steps=n_steps,
         record_every=every,
         plant=_plant(plant_r, matrices, pose_d[0], friction if friction.active else None,
-                     s.tool_mass),
+                     s.tool_mass, transmission),
         actuators=matrices,
         actuator_state=state0, initial_forces=F0,
         slider_ref=np.ascontiguousarray(s_ref[:, :servoed]),
         speed_ref=np.ascontiguousarray(v_ref[:, :servoed]) if s.speed_feedforward else None,
-        branch6=branch6, internal=internal, wrench=_wrench(s, t_all),
+        branch6=branch6, internal=internal, transmission=transmission,
+        wrench=_wrench(s, t_all),
         max_closure_m=s.max_closure_m,
         max_force_n=s.max_force_n,
         max_current_a=s.max_current_a, pose_desired=pose_d, slider_ref_all=s_ref,

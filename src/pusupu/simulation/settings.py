@@ -95,6 +95,10 @@ class SimulationSettings:
             voltage less the back-EMF (``motor.peak_current``, ``motor.bus_voltage``), with
             the speed integrators frozen while saturated (anti-windup). Off by default (the
             paper's drives never saturate; earlier results stay bit for bit).
+        compliance: Compliant ball-screw transmissions between motors and sliders
+            (``motor.screw_stiffness``, ``motor.screw_damping``): each motor side becomes a
+            state of its own, the servos read the motor encoder
+            (:mod:`pusupu.actuators.transmission`). Off by default (rigid, the paper's model).
         wrench: A constant external wrench on the platform in frame A, (fx, fy, fz [N] at O_B,
             mx, my, mz [N m] about O_B), or ``None``. Plant only: the controllers, the theory
             forces and the models do not know it.
@@ -139,6 +143,7 @@ class SimulationSettings:
     internal_kp: float = _declared("internal_kp")
     internal_ki: float = _declared("internal_ki")
     saturation: bool = _declared("saturation")
+    compliance: bool = _declared("compliance")
     wrench: tuple[float, float, float, float, float, float] | None = _declared("wrench")
     wrench_file: str | None = _declared("wrench_file")
     tool_mass: float = _declared("tool_mass")

@@ -27,6 +27,8 @@ def core_lacks(settings: SimulationSettings) -> str:
         return f"controller {settings.controller!r}"
     if settings.saturation:
         return "drive saturation"
+    if settings.compliance:
+        return "compliant transmissions"
     if settings.wrench is not None or settings.wrench_file is not None:
         return "a platform wrench"
     return ""

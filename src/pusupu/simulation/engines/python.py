@@ -16,7 +16,7 @@ import sys
 
 import numpy as np
 
-from ...actuators import ActuatorBank, ForceSensor
+from ...actuators import ActuatorBank, ForceSensor, Transmission
 from ...controllers.base import Controller
 from ...controllers.delay import DelayLine
 from ...controllers.force import ForceController, ForceGains, OffsetController
@@ -63,6 +63,8 @@ class ClosedLoop:
         self._ctl = branch6_controller(sc)
         self._servoed = sc.actuators.position_branches
         self._saturation = sc.actuators.current_limit is not None
+        self._tr = (None if sc.transmission is None else
+                    Transmission(sc.transmission, self.plant.sliders(), sc.initial_forces))
         self._internal = (None if sc.internal is None else ForceController(
             ForceGains(kp=sc.internal.kp, ki=sc.internal.ki), sc.dt, entry="current"))
         self._line = (DelayLine(b6.delay.samples * sc.dt, sc.dt, initial=b6.delay.initial,
@@ -90,6 +92,9 @@ class ClosedLoop:
         k = self.k
         k1 = k + 1
         sl, vs = pl.sliders(), pl.slider_velocities()
+        tr = self._tr
+        # What the drives' encoders read: the sliders, or the motor sides through a spring.
+        enc, enc_rate = (sl, vs) if tr is None else (tr.position, tr.rate)
         speed = sc.speed_ref
         if self._servoed == 6:  # all six sliders servoed; an internal-force PI along n or none
             extra = None
@@ -100,16 +105,20 @@ class ClosedLoop:
                 lam = self._internal.step(law.reference[k1], float(n @ self._forces))
                 extra = lam * n
                 self._cmd = float(lam)
-            f0 = self._act.prepare(sc.slider_ref[k1], sl, 0.0,
+            f0 = self._act.prepare(sc.slider_ref[k1], enc, 0.0,
                                    speed[k1] if speed is not None else None, extra)
         else:
-            f0 = self._hybrid_forces(k, sl)
+            f0 = self._hybrid_forces(k, enc)
         damping = None
         if self._saturation:  # the drives' limits at the start velocity (ActuatorBank.limit)
-            f0 = self._act.limit(vs)
+            f0 = self._act.limit(enc_rate)
             if self._act.saturated.any():
                 damping = self._act.step_gain
                 self._rec.saturated(k1 * sc.dt, self._act.saturated)
+        if tr is not None:  # the springs turn the drives' force into the sliders'
+            f0, gain = tr.prepare(f0, self._act.step_gain if damping is not None
+                                  else sc.actuators.velocity_gain, sl)
+            damping = gain if damping is not None else None
         self._advance(f0, vs, k1, damping)
 
     def _hybrid_forces(self, k: int, sl: np.ndarray) -> np.ndarray:
@@ -144,8 +153,12 @@ class ClosedLoop:
         wrench = sc.wrench
         pl.step(f0, damping, None if wrench is None else wrench[k1 - 1])
         vs_new = pl.slider_velocities()
-        f_em, self._currents = self._act.commit(vs_new)
-        self._forces = f_em - self._m_rot_dt * (vs_new - vs)
+        if self._tr is None:
+            f_em, self._currents = self._act.commit(vs_new)
+            self._forces = f_em - self._m_rot_dt * (vs_new - vs)
+        else:  # the motor sides' new rates drive the servos; the springs' force is the screw's
+            u_new, self._forces = self._tr.commit(vs_new)
+            self._currents = self._act.commit(u_new)[1]
         self._sensor.update(self._forces[5])
         self.k = k1
         t1 = k1 * sc.dt

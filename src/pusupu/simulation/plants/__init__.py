@@ -29,6 +29,8 @@ def make_plant(sc: Scenario, kind: str | None = None, settings=None) -> Plant:
     """
     kind = sc.settings.plant if kind is None else kind
     damping = sc.actuators.velocity_gain
+    if sc.transmission is not None:  # the sliders see the drives through the springs
+        damping = sc.transmission.slider_gain(damping)
     if kind == "pinocchio":
         if settings is not None:
             raise InputError("plant 'pinocchio' takes no plant settings (its solver settings "
