@@ -27,6 +27,21 @@ class InputError(PusupuError, ValueError):
     """An array argument has the wrong shape or holds NaN or inf values."""
 
 
+class AssemblyError(ParameterError):
+    """A robot with assembly errors cannot be assembled at a pose (a leg cannot reach).
+
+    Attributes:
+        legs: Indices (1-based) of the legs that cannot reach their hinges (or leave a bound).
+        margin: The worst violated margin [m] (negative: how far short the leg falls).
+    """
+
+    def __init__(self, message: str, path: object = None, field: str | None = None,
+                 legs: tuple[int, ...] = (), margin: float | None = None):
+        super().__init__(message, path, field)
+        self.legs = legs
+        self.margin = margin
+
+
 class SettingError(InputError):
     """A setting or option has the wrong type or is outside its declared domain.
 

@@ -10,6 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from .assembly import AssemblyErrors
 from .errors import ParameterError
 
 if sys.version_info >= (3, 11):
@@ -186,6 +187,8 @@ class RobotParams:
         motor: Actuator parameters.
         controller: Controller gains.
         source: File the parameters were read from (``None`` when built in memory).
+        assembly_errors: How the built robot deviates from the nominal geometry
+            (``[assembly_errors]``, :mod:`pusupu.assembly`); ``None``: built as designed.
     """
 
     geometry: Geometry
@@ -193,6 +196,7 @@ class RobotParams:
     motor: MotorParams
     controller: ControllerParams
     source: str | None = None
+    assembly_errors: AssemblyErrors | None = None
 
 
 _SECTIONS: dict[str, type] = {
@@ -241,7 +245,9 @@ def params_from_dict(data: dict[str, Any], path: object = None) -> RobotParams:
     """Build :class:`RobotParams` from a nested dict (as read from TOML).
 
     Args:
-        data: Mapping with the sections ``geometry``, ``inertia``, ``motor``, ``controller``.
+        data: Mapping with the sections ``geometry``, ``inertia``, ``motor``, ``controller``,
+            and optionally ``assembly_errors`` (per-leg lists, SI units,
+            :meth:`pusupu.assembly.AssemblyErrors.from_dict`).
         path: Where the data came from, quoted in errors.
 
     Returns:
@@ -264,7 +270,7 @@ def params_from_dict(data: dict[str, Any], path: object = None) -> RobotParams:
             unknown = ", ".join(sorted(raw))
             raise ParameterError(f"unknown field(s): {unknown}", path, section)
         built[section] = cls(**kwargs)
-    unknown_sections = set(data) - set(_SECTIONS)
+    unknown_sections = set(data) - set(_SECTIONS) - {"assembly_errors"}
     if unknown_sections:
         raise ParameterError(f"unknown section(s): {', '.join(sorted(unknown_sections))}", path)
     g = built["geometry"]
@@ -273,7 +279,10 @@ def params_from_dict(data: dict[str, Any], path: object = None) -> RobotParams:
     if g.home_pose[2] >= 0:
         raise ParameterError("the platform hangs below the fixed frame: home z must be < 0",
                              path, "geometry.home_pose")
-    return RobotParams(**built, source=None if path is None else str(path))
+    errors = (AssemblyErrors.from_dict(data["assembly_errors"], path)
+              if "assembly_errors" in data else None)
+    return RobotParams(**built, source=None if path is None else str(path),
+                       assembly_errors=errors)
 
 
 def load_params(path: str | Path | None = None) -> RobotParams:
