@@ -13,7 +13,8 @@ Conventions used everywhere in pusupu:
   then x (theta4, theta5), so :math:`R = R_x(\theta_1) R_y(\theta_2 + \theta_4) R_x(\theta_5)`.
   Equating both forms of R gives :math:`\tan\gamma = -\sin\beta \tan(\alpha - \theta_1)`.
 * Legs i = 1..6: vertical rail at (x_i, y_i); the slider coordinate l_i is the z of its U-joint
-  centre A_i [m]; a link of length L from A_i to the platform hinge B_i = P + R r_i.
+  centre A_i [m] less the leg's zero offset (``Robot.rail_z_offset``, zero as designed); a link
+  of length L_i (``Robot.link_lengths``) from A_i to the platform hinge B_i = P + R r_i.
 
 Every function takes batches: poses of shape (N, 5); nothing loops over samples.
 """
@@ -276,24 +277,25 @@ def platform_motion(robot: Robot, pose: np.ndarray, vel: np.ndarray | None = Non
     B_dot = Pd[:, None, :] + _cross(w, rho)
     B_ddot = Pdd[:, None, :] + _cross(epsilon[:, None, :], rho) + _cross(w, _cross(w, rho))
 
-    L = robot.params.geometry.link_length
+    L = robot.link_lengths  # (6,) [m]
     dx = B[:, :, 0] - robot.rail_xy[None, :, 0]
     dy = B[:, :, 1] - robot.rail_xy[None, :, 1]
     h2 = L * L - dx * dx - dy * dy
     with np.errstate(invalid="ignore"):
         h = np.sqrt(h2)
-    sliders = B[:, :, 2] + h
     A = np.empty_like(B)
     A[:, :, 0] = robot.rail_xy[None, :, 0]
     A[:, :, 1] = robot.rail_xy[None, :, 1]
-    A[:, :, 2] = sliders
+    A[:, :, 2] = B[:, :, 2] + h
+    # The slider coordinate reads the U-joint centre's height less the zero offset.
+    sliders = A[:, :, 2] - robot.rail_z_offset
     e = A - B  # from hinge up to the slider, e_z = h > 0
     sliders_dot = _dot(e, B_dot) / h
     A_dot = sliders_dot[:, :, None] * _EZ
     rel = B_dot - A_dot
     sliders_ddot = (_dot(e, B_ddot) - _dot(rel, rel)) / h
     A_ddot = sliders_ddot[:, :, None] * _EZ
-    n = -e / L
+    n = -e / L[:, None]
 
     # J_H row i = (e_i^T E - (e_i x rho_i)^T W) / e_iz  (from n_i . (B_dot - A_dot) = 0).
     jac = np.zeros((N, 6, 5))
@@ -357,7 +359,7 @@ def leg_joints(robot: Robot, motion: PlatformMotion) -> LegJoints:
     m = np.einsum("kji,nkj->nki", R0, n)  # R0^T n
     qb = np.arctan2(m[..., 0], np.sqrt(m[..., 1] ** 2 + m[..., 2] ** 2))
     qa = np.arctan2(-m[..., 1], m[..., 2])
-    L = robot.params.geometry.link_length
+    L = robot.link_lengths[:, None]
     ea = np.broadcast_to(R0[None, :, :, 0], n.shape)
     ca, sa = np.cos(qa), np.sin(qa)
     # e_b = R0 Rx(qa) y = ca * R0 y + sa * R0 z
@@ -416,7 +418,7 @@ def workspace_report(robot: Robot, pose: np.ndarray,
     mot = motion
     dx = mot.B[:, :, 0] - robot.rail_xy[None, :, 0]
     dy = mot.B[:, :, 1] - robot.rail_xy[None, :, 1]
-    reach = g.link_length - np.sqrt(dx * dx + dy * dy)
+    reach = robot.link_lengths - np.sqrt(dx * dx + dy * dy)
     low = mot.sliders - g.slider_min
     high = g.slider_max - mot.sliders
     cond = np.full(pose.shape[0], np.inf)
@@ -443,7 +445,7 @@ def _valid_fast(robot: Robot, motion: PlatformMotion) -> bool:
     g = robot.params.geometry
     B, rail = motion.B, robot.rail_xy
     dx, dy = B[:, :, 0] - rail[None, :, 0], B[:, :, 1] - rail[None, :, 1]
-    reach = g.link_length - np.sqrt(dx * dx + dy * dy)
+    reach = robot.link_lengths - np.sqrt(dx * dx + dy * dy)
     s = motion.sliders
     if not (np.all(reach > g.min_reach_margin) and np.all(s > g.slider_min)
             and np.all(s < g.slider_max)):
@@ -524,6 +526,50 @@ def forward_kinematics(robot: Robot, sliders: np.ndarray, guess: np.ndarray | No
     tol = _FK_TOL.check(tol)
     max_iter = _FK_MAX_ITER.check(max_iter)
     s, single = as_batch(sliders, 6, "sliders")
+    x = _gauss_newton(robot, s, slice(None), guess, tol, max_iter)
+    return x[0] if single else x
+
+
+def forward_kinematics_legs(robot: Robot, sliders: np.ndarray, legs: tuple[int, ...],
+                            guess: np.ndarray | None = None, tol: float = 1e-12,
+                            max_iter: int = 30) -> np.ndarray:
+    """Platform poses from five of the six slider positions (Newton on their J_H rows).
+
+    Five sliders fix the five task coordinates of this robot; the sixth follows from the
+    geometry. This is how a robot whose geometry differs from the model's assembles when five
+    of its sliders are placed (the sixth, force-controlled, goes where the closures put it).
+
+    Args:
+        robot: The robot description.
+        sliders: Positions of the sliders ``legs``, shape (N, 5) or (5,) [m].
+        legs: The five legs given, 1-based (e.g. ``(1, 2, 3, 4, 5)``).
+        guess: Initial poses of shape (N, 5) [m, rad]; the home pose when ``None``.
+        tol: Convergence tolerance on the slider residual [m], > 0.
+        max_iter: Iteration limit, >= 1.
+
+    Returns:
+        Poses of shape (N, 5) (or (5,) for a single input) [m, rad].
+
+    Raises:
+        InputError: ``legs`` is not five distinct legs of 1..6.
+        SettingError: A tolerance <= 0 or an iteration limit < 1.
+        ConvergenceError: Some sample did not converge (the message names it and its residual).
+        WorkspaceError: The solution lies outside the workspace.
+    """
+    tol = _FK_TOL.check(tol)
+    max_iter = _FK_MAX_ITER.check(max_iter)
+    rows = tuple(legs)
+    if len(rows) != 5 or len(set(rows)) != 5 or not all(
+            isinstance(i, (int, np.integer)) and 1 <= i <= 6 for i in rows):
+        raise InputError(f"legs: expected five distinct legs of 1..6, got {legs!r}")
+    s, single = as_batch(sliders, 5, "sliders")
+    x = _gauss_newton(robot, s, np.asarray(rows) - 1, guess, tol, max_iter)
+    return x[0] if single else x
+
+
+def _gauss_newton(robot: Robot, s: np.ndarray, rows: slice | np.ndarray,
+                  guess: np.ndarray | None, tol: float, max_iter: int) -> np.ndarray:
+    """Poses (N, 5) whose slider rows ``rows`` equal ``s`` (N, k), then the workspace test."""
     N = s.shape[0]
     home = np.asarray(robot.params.geometry.home_pose, dtype=float)
     x = np.tile(home, (N, 1)) if guess is None else as_batch(guess, 5, "guess")[0].copy()
@@ -533,12 +579,12 @@ def forward_kinematics(robot: Robot, sliders: np.ndarray, guess: np.ndarray | No
     for _ in range(max_iter):
         with np.errstate(invalid="ignore"):
             mot = platform_motion(robot, x)
-        r = s - mot.sliders
+        r = s - mot.sliders[:, rows]
         res_norm = np.max(np.abs(r), axis=1)
         if np.all(res_norm < tol):
             break
         active = ~(res_norm < tol)
-        J = mot.jacobian[active]
+        J = mot.jacobian[active][:, rows]
         ra = np.nan_to_num(r[active], nan=0.0)
         JT = np.swapaxes(J, 1, 2)
         step = np.linalg.solve(JT @ J, np.einsum("nij,nj->ni", JT, ra)[..., None])[..., 0]
@@ -552,7 +598,7 @@ def forward_kinematics(robot: Robot, sliders: np.ndarray, guess: np.ndarray | No
                                f"residual {res_norm[k]:.3g} m after {max_iter} iterations "
                                f"(inconsistent slider values or outside the workspace)")
     check_workspace(robot, x)
-    return x[0] if single else x
+    return x
 
 
 def pose_from_middle_joints(q_middle: np.ndarray) -> np.ndarray:

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import kinematics as kin
-from .errors import ParameterError
-from .params import RobotParams, load_params
+from .assembly import AssemblyErrors
+from .errors import AssemblyError, ConvergenceError, ParameterError, WorkspaceError
+from .params import Geometry, RobotParams, load_params
 from .validation import as_batch
 
 #: Tree joints in the canonical order used by :meth:`Robot.tree_state` (and the URDF file).
@@ -56,9 +58,37 @@ def _rod(mass: float, length: float, direction: float, axial: float) -> BodyIner
                        np.diag([i, i, axial]))
 
 
+def _actual_geometry(g: Geometry, errors: AssemblyErrors | None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(rail_xy (6, 2), hinge_local (6, 3), link_lengths (6,), rail_z_offset (6,)) [m].
+
+    The nominal arrays when ``errors`` is ``None``; otherwise those of the built robot in the
+    frame of the middle branch's upper U-joint (:mod:`pusupu.assembly`).
+    """
+    phi = np.deg2rad(np.asarray(g.rail_azimuths_deg))
+    psi = np.deg2rad(np.asarray(g.hinge_azimuths_deg))
+    hinge = g.platform_radius * np.stack([np.cos(psi), np.sin(psi), np.zeros(6)], axis=1)
+    if errors is None:
+        rail_xy = g.rail_radius * np.stack([np.cos(phi), np.sin(phi)], axis=1)
+        return rail_xy, hinge, np.full(6, g.link_length), np.zeros(6)
+    phi = phi + np.asarray(errors.rail_azimuth)
+    radius = g.rail_radius + np.asarray(errors.rail_radius)
+    u = np.asarray(errors.u_joint)
+    base = np.asarray(errors.middle_base)
+    rail_xy = radius[:, None] * np.stack([np.cos(phi), np.sin(phi)], axis=1) + u[:, :2] \
+        - base[:2]
+    z_offset = np.asarray(errors.slider_zero) + u[:, 2] - base[2]
+    return (rail_xy, hinge + np.asarray(errors.hinge),
+            g.link_length + np.asarray(errors.link_length), z_offset)
+
+
 @dataclass(frozen=True, eq=False)
 class Robot:
     """The default (or a user-given) 6PUS-UPU robot.
+
+    With assembly errors (``params.assembly_errors``, :mod:`pusupu.assembly`) the arrays are the
+    built robot's actual geometry, in the frame of the middle branch's upper U-joint (the frame
+    the platform pose is measured in); without, the nominal design.
 
     Attributes:
         params: Parameters of paper Tables 2-4 plus our stated assumptions.
@@ -68,6 +98,10 @@ class Robot:
             column 0 is the first U axis (horizontal, normal to the link at home), column 2 the
             link direction at home.
         jacobian_scale: Column scaling (1, 1, 1, 1/r, 1/r) that makes J_H length-consistent.
+        link_lengths: Length of each link, shape (6,) [m] (all ``geometry.link_length``
+            nominally).
+        rail_z_offset: Height of each U-joint centre minus its slider coordinate, shape (6,)
+            [m] (zeros nominally: the slider coordinate is that height).
     """
 
     params: RobotParams
@@ -75,31 +109,113 @@ class Robot:
     hinge_local: np.ndarray
     u_joint_rotations: np.ndarray
     jacobian_scale: np.ndarray
+    link_lengths: np.ndarray
+    rail_z_offset: np.ndarray
 
     @classmethod
     def from_params(cls, params: RobotParams) -> Robot:
-        """Derive the geometry arrays from the parameters."""
+        """Derive the geometry arrays from the parameters (and their assembly errors).
+
+        Raises:
+            ParameterError: A leg cannot reach its hinge at the home pose; with assembly
+                errors, an AssemblyError (a ParameterError) that also says how far short each
+                leg falls.
+        """
         g = params.geometry
-        phi = np.deg2rad(np.asarray(g.rail_azimuths_deg))
-        psi = np.deg2rad(np.asarray(g.hinge_azimuths_deg))
-        rail_xy = g.rail_radius * np.stack([np.cos(phi), np.sin(phi)], axis=1)
-        hinge = g.platform_radius * np.stack([np.cos(psi), np.sin(psi), np.zeros(6)], axis=1)
+        rail_xy, hinge, lengths, z_offset = _actual_geometry(g, params.assembly_errors)
         scale = np.array([1.0, 1.0, 1.0, 1.0 / g.platform_radius, 1.0 / g.platform_radius])
         proto = cls(params=params, rail_xy=rail_xy, hinge_local=hinge,
-                    u_joint_rotations=np.tile(np.eye(3), (6, 1, 1)), jacobian_scale=scale)
+                    u_joint_rotations=np.tile(np.eye(3), (6, 1, 1)), jacobian_scale=scale,
+                    link_lengths=lengths, rail_z_offset=z_offset)
         with np.errstate(invalid="ignore"):
             mot = kin.platform_motion(proto, np.asarray(g.home_pose))
         n0 = mot.n[0]
         if not np.all(np.isfinite(n0)):
-            bad = [int(i) + 1 for i in np.flatnonzero(~np.isfinite(n0).all(axis=1))]
-            raise ParameterError(f"legs {bad} cannot reach their hinges at the home pose",
-                                 params.source, "geometry.home_pose")
+            bad = np.flatnonzero(~np.isfinite(n0).all(axis=1))
+            legs = [int(i) + 1 for i in bad]
+            if params.assembly_errors is None:  # a design that does not close
+                raise ParameterError(f"legs {legs} cannot reach their hinges at the home pose",
+                                     params.source, "geometry.home_pose")
+            reach = lengths - np.hypot(mot.B[0, :, 0] - rail_xy[:, 0],
+                                       mot.B[0, :, 1] - rail_xy[:, 1])
+            short = ", ".join(f"leg {i} by {-reach[i - 1] * 1e3:.4g} mm" for i in legs)
+            raise AssemblyError(f"legs {legs} cannot reach their hinges at the home pose "
+                                f"(short: {short})", params.source, "assembly_errors",
+                                legs=tuple(legs), margin=float(np.min(reach[bad])))
         nh = _unit(np.concatenate([n0[:, :2], np.zeros((6, 1))], axis=1))
         ea = np.stack([-nh[:, 1], nh[:, 0], np.zeros(6)], axis=1)
         ey = np.cross(n0, ea)
         R0 = np.stack([ea, ey, n0], axis=2)
         return cls(params=params, rail_xy=rail_xy, hinge_local=hinge, u_joint_rotations=R0,
-                   jacobian_scale=scale)
+                   jacobian_scale=scale, link_lengths=lengths, rail_z_offset=z_offset)
+
+    # ------------------------------------------------------------------ assembly errors
+    @property
+    def assembly_errors(self) -> AssemblyErrors:
+        """The robot's assembly errors (all zero for a robot built as designed)."""
+        e = self.params.assembly_errors
+        return AssemblyErrors() if e is None else e
+
+    def with_assembly_errors(self, errors: AssemblyErrors | None) -> Robot:
+        """The same robot built with ``errors`` instead of its own (``None``: as designed).
+
+        Raises:
+            AssemblyError: A leg of the errored robot cannot reach its hinge at home.
+        """
+        return Robot.from_params(dataclasses.replace(self.params, assembly_errors=errors))
+
+    def nominal(self) -> Robot:
+        """The robot as designed: the same parameters without assembly errors."""
+        return self if self.params.assembly_errors is None else self.with_assembly_errors(None)
+
+    def same_geometry(self, other: Robot) -> bool:
+        """Whether ``other`` has exactly this robot's mechanism (geometry and every array)."""
+        return (self.params.geometry == other.params.geometry
+                and all(np.array_equal(getattr(self, n), getattr(other, n)) for n in
+                        ("rail_xy", "hinge_local", "link_lengths", "rail_z_offset",
+                         "u_joint_rotations")))
+
+    def assembled_pose(self, sliders: np.ndarray, guess: np.ndarray,
+                       legs: tuple[int, ...] = (1, 2, 3, 4, 5)) -> np.ndarray:
+        """The pose this robot takes when five of its sliders are placed (its FK from them).
+
+        How a robot with assembly errors settles when its sliders 1-5 are driven to the
+        nominal model's references: the five sliders fix the pose, the sixth follows.
+
+        Args:
+            sliders: Positions of the sliders ``legs``, shape (5,) [m].
+            guess: A nearby pose (the nominal one), shape (5,) [m, rad].
+            legs: The five legs placed (1-based).
+
+        Returns:
+            The pose (5,) [m, rad].
+
+        Raises:
+            AssemblyError: No pose closes every leg: the message names the legs that cannot
+                reach their hinges near ``guess`` and by how much, or the bound they leave.
+        """
+        guess = np.asarray(guess, dtype=float)
+        try:
+            return kin.forward_kinematics_legs(self, sliders, legs, guess)
+        except (ConvergenceError, WorkspaceError) as exc:
+            with np.errstate(invalid="ignore"):
+                rep = kin.workspace_report(self, guess)
+            reach = rep.reach_margin[0]
+            need = self.params.geometry.min_reach_margin
+            bad = tuple(int(i) + 1 for i in np.flatnonzero(reach <= need))
+            if bad:
+                what = ", ".join(f"leg {i} {reach[i - 1] * 1e3:.4g} mm" for i in bad)
+                raise AssemblyError(f"the robot cannot be assembled near pose "
+                                    f"{np.array2string(guess, precision=4)}: leg(s) "
+                                    f"{list(bad)} cannot reach their hinges (reach margin "
+                                    f"{what}, need > {need * 1e3:.4g} mm; {exc})",
+                                    self.params.source, "assembly_errors", legs=bad,
+                                    margin=float(np.min(reach))) from exc
+            legs_bad = getattr(exc, "legs", ())
+            raise AssemblyError(f"the robot cannot be assembled with sliders {list(legs)} at "
+                                f"{np.array2string(np.asarray(sliders), precision=5)} m: {exc}",
+                                self.params.source, "assembly_errors", legs=tuple(legs_bad),
+                                margin=getattr(exc, "margin", None)) from exc
 
     # ------------------------------------------------------------------ inertias
     @property
@@ -120,9 +236,15 @@ class Robot:
 
     @property
     def link_inertia(self) -> BodyInertia:
-        """Link: a rod along its local z from the U-joint (0) to the hinge (L)."""
+        """Link: a rod along its local z from the U-joint (0) to the hinge (L), nominal length."""
         p = self.params
         return _rod(p.inertia.link_mass, p.geometry.link_length, 1.0, p.inertia.rod_axial_inertia)
+
+    def leg_link_inertia(self, k: int) -> BodyInertia:
+        """Link of leg ``k + 1`` (``k`` 0-based): the same rod at its actual length, same mass."""
+        p = self.params
+        return _rod(p.inertia.link_mass, float(self.link_lengths[k]), 1.0,
+                    p.inertia.rod_axial_inertia)
 
     @property
     def middle_upper_inertia(self) -> BodyInertia:

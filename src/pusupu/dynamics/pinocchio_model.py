@@ -474,8 +474,9 @@ class PinocchioModel(InverseDynamicsModel):
     def _tip_points(self, q: np.ndarray) -> np.ndarray:
         """Link tips A_i + L n_i in frame A from the leg joints of q (N, nq): shape (N, 6, 3).
 
-        The URDF's leg chain: slider at (x_i, y_i, l_i), U-joint frame R0_i, axes x then y,
-        link along its local z (see :mod:`pusupu.urdf`); tested against Pinocchio's kinematics.
+        The URDF's leg chain: slider at (x_i, y_i, l_i + z_i) (z_i the leg's zero offset),
+        U-joint frame R0_i, axes x then y, link of length L_i along its local z (see
+        :mod:`pusupu.urdf`); tested against Pinocchio's kinematics.
         """
         legs = q[:, self._leg_cols]                       # (N, 6, 3): slider, qa, qb
         sa, ca = np.sin(legs[..., 1]), np.cos(legs[..., 1])
@@ -484,8 +485,8 @@ class PinocchioModel(InverseDynamicsModel):
         n = np.einsum("kij,nkj->nki", self.robot.u_joint_rotations, local)
         A = np.empty_like(n)
         A[..., :2] = self.robot.rail_xy
-        A[..., 2] = legs[..., 0]
-        return A + self.robot.params.geometry.link_length * n
+        A[..., 2] = legs[..., 0] + self.robot.rail_z_offset
+        return A + self.robot.link_lengths[:, None] * n
 
     def _jacobians(self, q: np.ndarray) -> np.ndarray:
         """World-frame joint Jacobians (spatial, at O_A) of every joint, shape (N, 6, nv)."""
