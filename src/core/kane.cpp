@@ -64,23 +64,30 @@ Array owned(size_t count, std::initializer_list<size_t> shape, double *&data) {
 class Kane {
  public:
   Kane(double gravity, double platform_mass, const In &platform_inertia, double slider_mass,
-       double link_mass, double link_inertia, double link_axial_inertia, double link_length,
-       double middle_upper_mass, double middle_lower_mass, double middle_upper_inertia,
-       double middle_lower_inertia, double middle_axial_inertia, double middle_upper_length,
-       double middle_lower_length, double cross_mass, double cross_inertia, const In &u_axes,
+       double link_mass, const In &link_inertias, double link_axial_inertia,
+       const In &link_lengths, const In &rail_z_offset, double middle_upper_mass,
+       double middle_lower_mass, double middle_upper_inertia, double middle_lower_inertia,
+       double middle_axial_inertia, double middle_upper_length, double middle_lower_length,
+       double cross_mass, double cross_inertia, const In &u_axes,
        const In &rail_xy, const In &hinge_local, double min_reach_margin, double slider_min,
        double slider_max, const In &jacobian_scale, double max_condition)
       : g_{0.0, 0.0, -gravity}, m_d_(platform_mass), m_h_(slider_mass), m_l_(link_mass),
-        i_l_(link_inertia), ia_l_(link_axial_inertia), L_(link_length),
-        m_zu_(middle_upper_mass), m_zl_(middle_lower_mass), i_zu_(middle_upper_inertia),
-        i_zl_(middle_lower_inertia), ia_z_(middle_axial_inertia), l_u_(middle_upper_length),
+        ia_l_(link_axial_inertia), m_zu_(middle_upper_mass), m_zl_(middle_lower_mass),
+        i_zu_(middle_upper_inertia), i_zl_(middle_lower_inertia), ia_z_(middle_axial_inertia),
+        l_u_(middle_upper_length),
         l_d_(middle_lower_length), m_c_(cross_mass), i_c_(cross_inertia),
         min_reach_(min_reach_margin), s_min_(slider_min), s_max_(slider_max),
         max_cond_(max_condition) {
     if (platform_inertia.size() != 9 || u_axes.size() != 18 || rail_xy.size() != 12 ||
-        hinge_local.size() != 18 || jacobian_scale.size() != 5)
+        hinge_local.size() != 18 || jacobian_scale.size() != 5 || link_inertias.size() != 6 ||
+        link_lengths.size() != 6 || rail_z_offset.size() != 6)
       throw std::invalid_argument("Kane: platform_inertia (3, 3), u_axes (6, 3), rail_xy "
-                                  "(6, 2), hinge_local (6, 3) and jacobian_scale (5,) expected");
+                                  "(6, 2), hinge_local (6, 3), jacobian_scale (5,), "
+                                  "link_inertias (6,), link_lengths (6,) and rail_z_offset (6,) "
+                                  "expected");
+    std::copy_n(link_inertias.data(), 6, i_l_);
+    std::copy_n(link_lengths.data(), 6, L_);
+    std::copy_n(rail_z_offset.data(), 6, z0_);
     std::copy_n(platform_inertia.data(), 9, &I_d_[0][0]);
     std::copy_n(u_axes.data(), 18, &ea_[0][0]);
     std::copy_n(rail_xy.data(), 12, &rail_[0][0]);
@@ -135,9 +142,12 @@ class Kane {
   }
 
  private:
-  double g_[3], m_d_, m_h_, m_l_, i_l_, ia_l_, L_, m_zu_, m_zl_, i_zu_, i_zl_, ia_z_, l_u_, l_d_;
+  double g_[3], m_d_, m_h_, m_l_, ia_l_, m_zu_, m_zl_, i_zu_, i_zl_, ia_z_, l_u_, l_d_;
   double m_c_, i_c_, min_reach_, s_min_, s_max_, max_cond_;
   double I_d_[3][3], ea_[6][3], rail_[6][2], hinge_[6][3], scale_[5];
+  // Per leg: link transverse inertia [kg m^2], link length [m], U-joint height minus the
+  // slider coordinate [m] (an assembled robot's legs differ; robot.Robot's arrays).
+  double i_l_[6], L_[6], z0_[6];
 
   /// What kinematics.platform_motion gives for one sample and the dynamics reads.
   struct Motion {
@@ -228,11 +238,12 @@ class Kane {
         Bdd[r] = Pdd[r] + t2[r] + t3[r];
       }
       const double dx = B[0] - rail_[i][0], dy = B[1] - rail_[i][1];
-      const double hi = std::sqrt(L_ * L_ - dx * dx - dy * dy);
+      const double Li = L_[i], hi = std::sqrt(Li * Li - dx * dx - dy * dy);
       m.h[i] = hi;
-      m.reach[i] = L_ - std::sqrt(dx * dx + dy * dy);
-      m.s[i] = B[2] + hi;
-      e[0] = rail_[i][0] - B[0], e[1] = rail_[i][1] - B[1], e[2] = m.s[i] - B[2];
+      m.reach[i] = Li - std::sqrt(dx * dx + dy * dy);
+      const double Az = B[2] + hi;  // the U-joint centre's height; the slider reads it less z0
+      m.s[i] = Az - z0_[i];
+      e[0] = rail_[i][0] - B[0], e[1] = rail_[i][1] - B[1], e[2] = Az - B[2];
       m.sd[i] = dot(e, Bd) / hi;
       const double rel[3] = {Bd[0], Bd[1], Bd[2] - m.sd[i]};
       m.sdd[i] = (dot(e, Bdd) - dot(rel, rel)) / hi;
@@ -287,13 +298,13 @@ class Kane {
     // A_i to B_i with angular velocity n x n' + sigma n, sigma = c q_a', c = e_a . n
     double f_A[6];
     for (int i = 0; i < 6; ++i) {
-      const double *Bdd = m.Bdd[i], *ea = ea_[i];
-      const double n[3] = {-m.e[i][0] / L_, -m.e[i][1] / L_, -m.e[i][2] / L_};
+      const double *Bdd = m.Bdd[i], *ea = ea_[i], L = L_[i], i_l = i_l_[i];
+      const double n[3] = {-m.e[i][0] / L, -m.e[i][1] / L, -m.e[i][2] / L};
       const double Ad[3] = {0.0, 0.0, m.sd[i]}, Add[3] = {0.0, 0.0, m.sdd[i]};
       double nd[3], ndd[3], ua[3], cnd[3], f_link[3], f_tn[3], f_B[3], rf[3];
       for (int r = 0; r < 3; ++r) {
-        nd[r] = (m.Bd[i][r] - Ad[r]) / L_;
-        ndd[r] = (Bdd[r] - Add[r]) / L_;
+        nd[r] = (m.Bd[i][r] - Ad[r]) / L;
+        ndd[r] = (Bdd[r] - Add[r]) / L;
       }
       f_A[i] = (m_h_ + m_c_) * (g_[2] - m.sdd[i]);
       cross(ea, n, ua);
@@ -307,8 +318,7 @@ class Kane {
       cross(n, nd, cnd);
       for (int r = 0; r < 3; ++r) {
         f_link[r] = m_l_ * (g_[r] - 0.5 * (Add[r] + Bdd[r]));
-        f_tn[r] = (ia_l_ * sig * cnd[r] + (q_a / den) * ua[r] - i_l_ * (ndd[r] + ndn * n[r])) /
-                  L_;
+        f_tn[r] = (ia_l_ * sig * cnd[r] + (q_a / den) * ua[r] - i_l * (ndd[r] + ndn * n[r])) / L;
         f_B[r] = 0.5 * f_link[r] + f_tn[r];
       }
       f_A[i] = f_A[i] + 0.5 * f_link[2] - f_tn[2];
@@ -430,12 +440,14 @@ class Kane {
 
 void bind_kane(nb::module_ &m) {
   nb::class_<Kane>(m, "Kane", "Kane's-method inverse dynamics (pusupu.dynamics.KaneModel).")
-      .def(nb::init<double, double, const In &, double, double, double, double, double, double,
-                    double, double, double, double, double, double, double, double, const In &,
-                    const In &, const In &, double, double, double, const In &, double>(),
+      .def(nb::init<double, double, const In &, double, double, const In &, double, const In &,
+                    const In &, double, double, double, double, double, double, double, double,
+                    double, const In &, const In &, const In &, double, double, double,
+                    const In &, double>(),
            nb::arg("gravity"), nb::arg("platform_mass"), nb::arg("platform_inertia"),
-           nb::arg("slider_mass"), nb::arg("link_mass"), nb::arg("link_inertia"),
-           nb::arg("link_axial_inertia"), nb::arg("link_length"), nb::arg("middle_upper_mass"),
+           nb::arg("slider_mass"), nb::arg("link_mass"), nb::arg("link_inertias"),
+           nb::arg("link_axial_inertia"), nb::arg("link_lengths"), nb::arg("rail_z_offset"),
+           nb::arg("middle_upper_mass"),
            nb::arg("middle_lower_mass"), nb::arg("middle_upper_inertia"),
            nb::arg("middle_lower_inertia"), nb::arg("middle_axial_inertia"),
            nb::arg("middle_upper_length"), nb::arg("middle_lower_length"),

@@ -23,8 +23,9 @@ class Kane:
     """Kane's-method inverse dynamics with a robot's constants."""
 
     def __init__(self, *, gravity: float, platform_mass: float, platform_inertia: np.ndarray,
-                 slider_mass: float, link_mass: float, link_inertia: float,
-                 link_axial_inertia: float, link_length: float, middle_upper_mass: float,
+                 slider_mass: float, link_mass: float, link_inertias: np.ndarray,
+                 link_axial_inertia: float, link_lengths: np.ndarray,
+                 rail_z_offset: np.ndarray, middle_upper_mass: float,
                  middle_lower_mass: float, middle_upper_inertia: float,
                  middle_lower_inertia: float, middle_axial_inertia: float,
                  middle_upper_length: float, middle_lower_length: float, cross_mass: float,

@@ -86,9 +86,11 @@ class KaneModel(InverseDynamicsModel):
         self._I_d = robot.platform_inertia.inertia
         self._m_h = p.inertia.slider_mass
         self._m_l = p.inertia.link_mass
-        self._i_l = robot.link_inertia.inertia[0, 0]
+        # Per leg (an assembled robot's links differ in length): (6,) [kg m^2] and [m].
+        self._i_l = np.array([robot.leg_link_inertia(k).inertia[0, 0] for k in range(6)])
         self._ia_l = robot.link_inertia.inertia[2, 2]
-        self._L = p.geometry.link_length
+        self._L = np.asarray(robot.link_lengths, dtype=float)
+        self._z0 = np.asarray(robot.rail_z_offset, dtype=float)
         self._m_zu = p.inertia.middle_upper_mass
         self._m_zl = p.inertia.middle_lower_mass
         self._i_zu = robot.middle_upper_inertia.inertia[0, 0]
@@ -108,8 +110,12 @@ class KaneModel(InverseDynamicsModel):
         return compiled.load().Kane(
             gravity=-self._g[2], platform_mass=self._m_d,
             platform_inertia=np.ascontiguousarray(self._I_d, dtype=float),
-            slider_mass=self._m_h, link_mass=self._m_l, link_inertia=self._i_l,
-            link_axial_inertia=self._ia_l, link_length=self._L, middle_upper_mass=self._m_zu,
+            slider_mass=self._m_h, link_mass=self._m_l,
+            link_inertias=np.ascontiguousarray(self._i_l, dtype=float),
+            link_axial_inertia=self._ia_l,
+            link_lengths=np.ascontiguousarray(self._L, dtype=float),
+            rail_z_offset=np.ascontiguousarray(self._z0, dtype=float),
+            middle_upper_mass=self._m_zu,
             middle_lower_mass=self._m_zl, middle_upper_inertia=self._i_zu,
             middle_lower_inertia=self._i_zl, middle_axial_inertia=self._ia_z,
             middle_upper_length=self._l_u, middle_lower_length=self._l_d,
@@ -167,7 +173,7 @@ class KaneModel(InverseDynamicsModel):
         # does the work of the force (t x n)/L at B (its opposite at A) through n x n', and a
         # generalised force Q_a on the first U angle that of Q_a (e_a x n)/(L (1 - c^2)) at B,
         # since q_a' = n'.(e_a x n)/(1 - c^2) with c = e_a.n (kinematics.leg_joints).
-        L = self._L
+        L = self._L[:, None]  # (6, 1) [m]
         n = mot.n
         nd = (mot.B_dot - mot.A_dot) / L
         ndd = (mot.B_ddot - mot.A_ddot) / L
@@ -185,7 +191,7 @@ class KaneModel(InverseDynamicsModel):
         # the cross turns at q_a' e_a: both are generalised forces on q_a.
         q_a = -self._ia_l * sigd * c - self._i_c * qadd
         f_tn = (self._ia_l * sig[..., None] * cross(n, nd) + (q_a / den)[..., None] * ua
-                - self._i_l * (ndd + dot(nd, nd)[..., None] * n)) / L
+                - self._i_l[:, None] * (ndd + dot(nd, nd)[..., None] * n)) / L
         f_B = 0.5 * f_link + f_tn
         f_A = f_A + 0.5 * f_link[:, :, 2] - f_tn[:, :, 2]
         f_P = f_P + f_B.sum(axis=1)
