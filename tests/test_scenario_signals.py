@@ -166,16 +166,15 @@ def test_a_plant_robot_that_is_no_robot_is_named(robot):
     assert str(err.value) == "plant_robot: expected a pusupu Robot (load_robot()), got str"
 
 
-def test_a_plant_robot_of_another_geometry_is_refused(robot):
-    """Only masses and motor data may differ between the model and the plant."""
+def test_a_plant_robot_of_another_geometry_is_its_own_plant(robot):
+    """A plant of another geometry is built from it, sliders 1-5 at the model's references."""
     p = robot.params
     other = Robot.from_params(dataclasses.replace(
         p, geometry=dataclasses.replace(p.geometry, link_length=1.01 * p.geometry.link_length)))
-    with pytest.raises(InputError) as err:
-        build_scenario(robot, SimulationSettings(duration=0.1), plant_robot=other)
-    assert str(err.value) == ("plant_robot must have the same geometry as robot (only masses "
-                              "and motor data may differ): the trajectory and sliders are the "
-                              "model's")
+    sc = build_scenario(robot, SimulationSettings(duration=0.1), plant_robot=other)
+    assert sc.plant.model.robot is other
+    assert np.max(np.abs(sc.plant.q0[sc.plant.slider_q[:5]] - sc.slider_ref[0])) < 1e-11
+    assert sc.plant.model.closure_residuals(sc.plant.q0).max_norms()[0] < 1e-12
 
 
 @pytest.mark.parametrize("change", [{"position_kp": 0.0}, {"speed_tv": -5.0}])

@@ -136,7 +136,7 @@ def test_load_rejects_other_files(tmp_path):
 
 
 def test_plant_model_mismatch(robot):
-    """A heavier plant than the model changes the forces; another geometry is refused."""
+    """A heavier plant than the model changes the forces; another geometry runs as the plant."""
     heavier = Robot.from_params(dataclasses.replace(robot.params, inertia=dataclasses.replace(
         robot.params.inertia, platform_mass=1.2 * robot.params.inertia.platform_mass)))
     s = SimulationSettings(controller="force-pi", duration=0.5)
@@ -147,5 +147,6 @@ def test_plant_model_mismatch(robot):
     assert np.sum(off.forces_actual[-1]) > np.sum(same.forces_actual[-1]) + 40.0
     moved = Robot.from_params(dataclasses.replace(robot.params, geometry=dataclasses.replace(
         robot.params.geometry, rail_radius=0.36)))
-    with pytest.raises(InputError, match="same geometry"):
-        simulate(robot, s, plant_robot=moved)
+    run = simulate(robot, s, plant_robot=moved)  # the plant assembled from its own geometry
+    assert run.completed and np.array_equal(run.forces_theory, same.forces_theory)
+    assert np.max(np.abs(run.sliders[0, :5] - run.slider_ref[0, :5])) < 1e-11

@@ -325,6 +325,10 @@ SETTINGS: dict[str, Option] = options_table(
            "as long)", minimum=0.0, strict=True, maximum=100.0),
     Option("amplitude_scale", float, 1.0, "-", "trajectory amplitude factor about the home "
            "pose", minimum=0.0, strict=True, maximum=100.0),
+    Option("assembly_error", tuple, None, help="random assembly errors of the plant (size [m], "
+           "seed): every component uniform in +-size (pusupu.assembly)", optional=True,
+           elements=(Option("size", float, unit="m", minimum=0.0),
+                     Option("seed", int, minimum=0, maximum=MAX_INT))),
 )
 
 #: A Dask scheduler address (``pusupu sweep --scheduler``): scheme://host:port, port 1-65535.

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..actuators import BankMatrices, BankState, SensorSpec
+from ..assembly import AssemblyErrors
 from ..controllers.delay import delay_samples
 from ..controllers.servo import closed_loop_poles
 from ..controllers.smith_model import branch6_linear_model
@@ -327,6 +328,15 @@ def _feedback_model(robot: Robot, source: object) -> tuple[RuleTables | None, Fe
     return tables, fn
 
 
+def _plant_robot(plant: Robot, s: SimulationSettings) -> Robot:
+    """The plant robot, with the settings' random assembly errors when they ask for them."""
+    if s.assembly_error is None:
+        return plant
+    size, seed = s.assembly_error
+    return plant.with_assembly_errors(
+        AssemblyErrors.random(size, seed, plant.params.geometry.rail_radius))
+
+
 def _plant(plant_robot: Robot, matrices: BankMatrices, pose0: np.ndarray,
            friction: SliderFriction | None) -> Plant:
     rotor = plant_robot.params.motor.reflected_inertia
@@ -356,14 +366,20 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         settings: Options (defaults: fuzzy-PI, 1 ms, the 7 s reference trajectory).
         branch6_model: For ``fuzzy-pi``: a T–S model (evaluated from its tables) or any
             callable pose (5,) [m, rad] -> F6 [N]; ``None`` fits the default T–S model.
-        plant_robot: The robot the plant is built from when it differs from ``robot`` (same
-            geometry, other masses or motor data); ``None`` means ``robot``.
+        plant_robot: The robot the plant is built from when it differs from ``robot`` (other
+            masses, motor data, or geometry: assembly errors, :mod:`pusupu.assembly`); ``None``
+            means ``robot``. The plant is built from its own geometry and starts at rest with
+            sliders 1-5 at the model's references of the first desired pose, at the pose its
+            closures then take (``docs/assembly_errors.md``). ``settings.assembly_error``
+            (size, seed) replaces its assembly errors by a seeded draw.
 
     Returns:
         The scenario.
 
     Raises:
-        InputError: A plant robot of another geometry, or an unusable feedback model.
+        InputError: A robot that is not a Robot, or an unusable feedback model.
+        AssemblyError: The plant's closures cannot be assembled at the first pose (a
+            ParameterError naming the legs and by how much).
         SettingError: ``settings`` is not a :class:`SimulationSettings`, or the run is shorter
             than one recording period or too long for the memory available.
         DivergenceError: The position servo is unstable with these gains.
@@ -398,10 +414,11 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     if s.controller == "fuzzy-pi":
         tables, model_fn = _feedback_model(robot, branch6_model)
 
-    plant_r = robot if plant_robot is None else plant_robot
-    if plant_r.params.geometry != p.geometry:
-        raise InputError("plant_robot must have the same geometry as robot (only masses and "
-                         "motor data may differ): the trajectory and sliders are the model's")
+    plant_r = _plant_robot(robot if plant_robot is None else plant_robot, s)
+    # An errored plant starts at rest where the nominal controller puts it: sliders 1-5 at the
+    # model's references of the first desired pose, the pose its own closures then take.
+    pose0 = (pose_d[0] if plant_r.same_geometry(robot)
+             else plant_r.assembled_pose(s_ref[0, :5], pose_d[0]))
     matrices = _bank_matrices(plant_r.params.motor, gains, dt)
     F0 = F_theory[0].copy()  # at rest, so the static min-norm solution
     state0 = BankState.at_rest(F0, plant_r.params.motor, gains)
@@ -449,7 +466,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     return Scenario(
         settings=s, robot_fingerprint=robot_fingerprint(robot), dt=dt, n_steps=n_steps,
         record_every=every,
-        plant=_plant(plant_r, matrices, pose_d[0], friction if friction.active else None),
+        plant=_plant(plant_r, matrices, pose0, friction if friction.active else None),
         actuators=matrices,
         actuator_state=state0, initial_forces=F0, slider_ref=np.ascontiguousarray(s_ref[:, :5]),
         speed_ref=np.ascontiguousarray(v_ref[:, :5]) if s.speed_feedforward else None,

@@ -81,6 +81,11 @@ class SimulationSettings:
         speed_scale: Trajectory speed factor [-]: the desired path is run ``speed_scale``
             times faster (and lasts ``1 / speed_scale`` as long).
         amplitude_scale: Trajectory amplitude factor [-], about the home pose.
+        assembly_error: Random assembly errors of the plant, (size [m], seed), or ``None``
+            (the plant as given): :meth:`pusupu.assembly.AssemblyErrors.random` draws every
+            component uniform in [-size, size] and replaces the plant's own errors; the
+            controllers, trajectory and theory keep the model robot. The command-line form
+            ``SIZE_MM[,SEED]`` is read by :func:`pusupu.assembly.parse_assembly_error`.
     """
 
     controller: str = _declared("controller")
@@ -112,6 +117,7 @@ class SimulationSettings:
     friction_speed: float = _declared("friction_speed")
     speed_scale: float = _declared("speed_scale")
     amplitude_scale: float = _declared("amplitude_scale")
+    assembly_error: tuple[float, int] | None = _declared("assembly_error")
 
     def __post_init__(self) -> None:
         # Each field by its declaration (type, domain; canonical type: 1 -> 1.0, list -> tuple).
