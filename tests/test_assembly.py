@@ -257,3 +257,10 @@ def test_cli_form_refuses_bad_values(text):
     with pytest.raises(SettingError) as info:
         parse_assembly_error(text)
     assert info.value.field == "assembly_error"
+
+
+def test_settings_written_before_the_field_read_as_no_errors():
+    """A settings table without assembly_error (an older result file) reads as None."""
+    d = SimulationSettings().to_dict()
+    del d["assembly_error"]
+    assert SimulationSettings.from_dict(d) == SimulationSettings()

@@ -22,6 +22,7 @@ _API = {
     "Trajectory": "trajectory", "TrajectorySpec": "trajectory",
     "reference_trajectory": "trajectory", "validation_trajectory": "trajectory",
     "random_states": "trajectory",
+    "AssemblyErrors": "assembly", "parse_assembly_error": "assembly",
     "FileTrajectory": "trajectory_file", "load_trajectory": "trajectory_file",
     "save_trajectory": "trajectory_file",
     # dynamics and allocation
@@ -45,11 +46,13 @@ _API = {
     "PusupuError": "errors", "ParameterError": "errors", "InputError": "errors",
     "WorkspaceError": "errors", "ConvergenceError": "errors", "InfeasibleError": "errors",
     "DivergenceError": "errors", "CoreUnavailableError": "errors",
-    "TrajectoryFileError": "errors",
+    "TrajectoryFileError": "errors", "AssemblyError": "errors",
 }
 
 __all__ = [
     "AllocationResult",
+    "AssemblyError",
+    "AssemblyErrors",
     "BranchForceModels",
     "Comparison",
     "ConstraintSettings",
@@ -92,6 +95,7 @@ __all__ = [
     "load_params",
     "load_robot",
     "load_trajectory",
+    "parse_assembly_error",
     "parity_fit",
     "random_states",
     "reference_trajectory",
@@ -118,6 +122,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
+    from .assembly import AssemblyErrors, parse_assembly_error
     from .dynamics import (
         AllocationResult,
         ConstraintSettings,
@@ -129,6 +134,7 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
         distribute,
     )
     from .errors import (
+        AssemblyError,
         ConvergenceError,
         CoreUnavailableError,
         DivergenceError,

@@ -148,7 +148,8 @@ class SimulationSettings:
         """Settings from a complete dict of every field (as written by :meth:`to_dict`).
 
         Args:
-            data: Field name -> value, every field present and no other key.
+            data: Field name -> value, every field present and no other key (a table without
+                ``assembly_error``, written before that field existed, reads as ``None``).
             source: What the dict came from, quoted in errors (e.g. a file name).
 
         Raises:
@@ -158,6 +159,8 @@ class SimulationSettings:
         if not isinstance(data, Mapping):
             raise SettingError(source, f"expected a table of settings, got {type(data).__name__}")
         names = [f.name for f in dataclasses.fields(cls)]
+        if "assembly_error" not in data:  # written before the field existed: no errors
+            data = {**data, "assembly_error": None}
         missing = [n for n in names if n not in data]
         unknown = sorted(str(k) for k in data if k not in names)
         if missing or unknown:
