@@ -15,7 +15,7 @@ from pusupu.dynamics import KaneModel, PinocchioModel
 from pusupu.dynamics.kane import ENGINES
 from pusupu.errors import AssemblyError, ParameterError, SettingError
 from pusupu.params import default_parameter_file, load_params
-from pusupu.peers.mujoco import MujocoPlant
+from pusupu.peers.mujoco import MujocoPlant, simulate_mujoco
 from pusupu.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.urdf import closures_text, robot_fingerprint, urdf_text
@@ -166,15 +166,36 @@ def test_assembly_error_setting_draws_the_plant(robot, errored):
     assert SimulationSettings.from_dict(s.to_dict()) == s
 
 
-def test_force_pi_run_on_an_errored_plant_completes(robot, errored):
+def test_zero_error_plant_runs_as_the_nominal_one(robot):
+    """simulate() with a zero-error plant robot gives the nominal run bit for bit."""
+    s = SimulationSettings(controller="force-pi", duration=0.1)
+    a = simulate(robot, s)
+    b = simulate(robot, s, plant_robot=robot.with_assembly_errors(AssemblyErrors()))
+    for name in ("pose_actual", "sliders", "forces_actual", "currents", "closure_residual"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+@pytest.mark.parametrize("engine", ["core", "python"])
+def test_force_pi_run_on_an_errored_plant_completes(robot, errored, engine):
     """A closed-loop force-PI run with +-0.3 mm errors completes with its closures held."""
     s = SimulationSettings(controller="force-pi", duration=0.5)
-    res = simulate(robot, s, plant_robot=errored)
-    nominal = simulate(robot, s)
+    res = simulate(robot, s, plant_robot=errored, engine=engine)
+    nominal = simulate(robot, s, engine=engine)
     assert res.completed and res.closure_residual.max() < 1e-6
     assert not np.array_equal(res.forces_actual, nominal.forces_actual)
     # The plant is measured through its middle branch: within a few error sizes of the path.
     assert np.max(np.abs(res.pose_actual[:, :3] - res.pose_desired[:, :3])) < 5 * SIZE
+
+
+def test_mujoco_runs_the_same_errored_plant(robot, errored):
+    """MuJoCo's errored plant follows Pinocchio's far closer than either follows the nominal."""
+    s = SimulationSettings(controller="force-pi", duration=0.3)
+    mj = simulate_mujoco(robot, s, plant_robot=errored)
+    pin_run = simulate(robot, s, plant_robot=errored)
+    nominal = simulate(robot, s)
+    assert mj.completed
+    gap = np.max(np.abs(mj.sliders - pin_run.sliders))
+    assert gap < 1e-3 * np.max(np.abs(pin_run.sliders - nominal.sliders))
 
 
 def test_unreachable_leg_is_named_with_its_shortfall(robot):
@@ -185,6 +206,9 @@ def test_unreachable_leg_is_named_with_its_shortfall(robot):
     assert info.value.legs == (3,) and info.value.margin < 0
     assert "leg 3 by" in str(info.value) and "mm" in str(info.value)
     assert isinstance(info.value, ParameterError) and info.value.field == "assembly_errors"
+    # Nothing lost: the robot it was asked of is untouched and still builds its errors.
+    assert robot.params.assembly_errors is None and robot.link_lengths[2] == \
+        robot.params.geometry.link_length
 
 
 def test_plant_that_cannot_assemble_at_the_first_pose_is_named(robot):
