@@ -387,7 +387,7 @@ class WorkspaceReport:
     """Margins of a batch of poses against the workspace limits.
 
     Attributes:
-        reach_margin: L minus the horizontal U-joint-to-hinge distance, shape (N, 6) [m].
+        reach_margin: L_i minus the horizontal U-joint-to-hinge distance, shape (N, 6) [m].
         stroke_low: Slider position minus the rail's lower end, shape (N, 6) [m].
         stroke_high: The rail's upper end minus the slider position, shape (N, 6) [m].
         condition: Length-consistent cond(J_H) (angular columns / r), shape (N,) [-].
