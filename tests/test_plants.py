@@ -155,3 +155,15 @@ def test_cli_runs_the_mujoco_plant(capsys):
     assert out["settings"]["plant"] == "mujoco" and len(out["E"]) == 6
     assert main([*args, "--plant", "mujoco", "--engine", "core"]) == 2
     assert "engine 'core' does not run the 'mujoco' plant" in capsys.readouterr().err
+
+
+def test_mujoco_runs_the_errored_plant_to_the_check_tolerances(robot):
+    """A 0.3 mm assembly-error draw: MuJoCo and Pinocchio run the same errored mechanism."""
+    s = SimulationSettings(controller="force-pi", duration=1.0, assembly_error=(0.3e-3, 1))
+    ours, theirs = _pair(robot, s)
+    d = loop_differences(theirs, ours)
+    assert d["slider"] < TOL.slider and d["position"] < TOL.position
+    assert d["angle"] < TOL.angle and d["internal"] < TOL.internal
+    assert d["internal_settled"] < TOL.internal_settled
+    nominal = simulate(robot, dataclasses.replace(s, assembly_error=None))
+    assert np.abs(ours.sliders - nominal.sliders).max() > 1e3 * d["slider"]  # errors weigh

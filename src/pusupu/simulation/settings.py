@@ -86,6 +86,11 @@ class SimulationSettings:
         speed_scale: Trajectory speed factor [-]: the desired path is run ``speed_scale``
             times faster (and lasts ``1 / speed_scale`` as long).
         amplitude_scale: Trajectory amplitude factor [-], about the home pose.
+        assembly_error: Random assembly errors of the plant, (size [m], seed), or ``None``
+            (the plant as given): :meth:`pusupu.assembly.AssemblyErrors.random` draws every
+            component uniform in [-size, size] and replaces the plant's own errors; the
+            controllers, trajectory and theory keep the model robot. The command-line form
+            ``SIZE_MM[,SEED]`` is read by :func:`pusupu.assembly.parse_assembly_error`.
         internal_kp: Proportional gain of the ``internal-force`` controller's PI on n . F [-].
         internal_ki: Its integral gain [1/s]. The defaults (0.5, 20 1/s) hold the internal
             force of a 0.3 mm rail misfit at about 3 N after the start-up transient, against
@@ -140,6 +145,7 @@ class SimulationSettings:
     friction_speed: float = _declared("friction_speed")
     speed_scale: float = _declared("speed_scale")
     amplitude_scale: float = _declared("amplitude_scale")
+    assembly_error: tuple[float, int] | None = _declared("assembly_error")
     internal_kp: float = _declared("internal_kp")
     internal_ki: float = _declared("internal_ki")
     saturation: bool = _declared("saturation")
@@ -184,7 +190,8 @@ class SimulationSettings:
         """Settings from a complete dict of every field (as written by :meth:`to_dict`).
 
         Args:
-            data: Field name -> value, every field present and no other key.
+            data: Field name -> value, every field present and no other key (a table without
+                ``assembly_error``, written before that field existed, reads as ``None``).
             source: What the dict came from, quoted in errors (e.g. a file name).
 
         Raises:
@@ -194,6 +201,8 @@ class SimulationSettings:
         if not isinstance(data, Mapping):
             raise SettingError(source, f"expected a table of settings, got {type(data).__name__}")
         names = [f.name for f in dataclasses.fields(cls)]
+        if "assembly_error" not in data:  # written before the field existed: no errors
+            data = {**data, "assembly_error": None}
         missing = [n for n in names if n not in data]
         unknown = sorted(str(k) for k in data if k not in names)
         if missing or unknown:
