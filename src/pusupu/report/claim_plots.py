@@ -1,10 +1,10 @@
 """The report's claim-map figure: the fixed slice as a heat map, readable at the page's width.
 
-The cells come from :func:`pusupu.sweep.claim_plots.claim_grid` (the sweep draws the whole map
+The cells come from :func:`pusupu.studies.claim_grid.claim_grid` (the sweep draws the whole map
 with the same layout); here they are drawn in the report's style (:mod:`pusupu.report.plots`):
 at most :data:`~pusupu.report.plots.FIGURE_WIDTH_IN` wide, every text at least
-:data:`~pusupu.report.plots.MIN_FONT_PT`, fixed margins, saved through the report's
-``_finish``. matplotlib is imported by the figure helpers, inside the function.
+:data:`~pusupu.report.plots.MIN_FONT_PT`, fixed margins (:func:`pusupu.canvas.new_figure`),
+saved through the report's ``_finish``. matplotlib is imported by those helpers, inside them.
 """
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
+from ..canvas import new_figure
+from ..studies.claim_grid import claim_grid
 from ..studies.claim_map import ClaimMapStudy
-from ..sweep.claim_plots import claim_grid
 from . import plots
 
 if TYPE_CHECKING:
@@ -51,7 +52,7 @@ def claim_map_figure(study: ClaimMapStudy, path: str | Path,
     left, right, bottom = 1.9, 1.3, 0.2
     top = 0.5 + LABEL_LINE_IN * len(g.col_names)  # the title, then one label line per axis
     height = top + bottom + ROW_IN * n_rows
-    fig = plots._new_figure((plots.FIGURE_WIDTH_IN, height), (left, right, top, bottom))
+    fig = new_figure((plots.FIGURE_WIDTH_IN, height), margins=(left, right, top, bottom))
     ax = fig.add_subplot()
     im = ax.imshow(g.wins, cmap="RdYlGn", vmin=0, vmax=6, aspect="auto",
                    interpolation="nearest")

@@ -17,8 +17,9 @@ Each function draws one analogue of a paper figure, writes it as a PNG and retur
   force", Sect. 6.3).
 
 matplotlib is imported inside the functions (the package must import without it), and figures
-are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas: nothing is registered with
-pyplot and the global backend is left alone.
+are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas
+(:func:`pusupu.canvas.new_figure`): nothing is registered with pyplot and the global backend is
+left alone.
 
 Readability at the report's width (checked by tests/test_plots.py on every figure of a report):
 figures are at most :data:`FIGURE_WIDTH_IN` inches wide at :data:`DPI`, i.e. at most
@@ -36,8 +37,8 @@ from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 
+from ..canvas import new_figure, save_png
 from ..errors import InputError
-from ..io import atomic_open
 from ..simulation import SimulationResult
 from ..simulation.metrics import force_error, internal_force
 
@@ -65,31 +66,6 @@ _THEORY_STYLE: dict[str, Any] = {"color": "black", "linestyle": "--", "linewidth
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _new_figure(figsize: tuple[float, float], margins: tuple[float, float, float, float],
-                wspace: float = 0.25, hspace: float = 0.3) -> Figure:
-    """A Figure on its own Agg canvas (not known to pyplot, so it cannot leak), laid out by hand.
-
-    Fixed margins instead of a layout engine: the constrained layout took 40 % of the report's
-    drawing time. The margins leave room for the suptitle, the tick labels and a legend below.
-
-    Args:
-        figsize: (width, height) [in].
-        margins: (left, right, top, bottom) [in].
-        wspace: Horizontal gap between axes, fraction of an axes' width.
-        hspace: Vertical gap between axes, fraction of an axes' height.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    w, h = figsize
-    left, right, top, bottom = margins
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    fig.subplots_adjust(left=left / w, right=1 - right / w, top=1 - top / h, bottom=bottom / h,
-                        wspace=wspace, hspace=hspace)
-    return fig
 
 
 def legend_below(fig: Figure, handles: Sequence[Any] | None = None,
@@ -121,19 +97,9 @@ def legend_below(fig: Figure, handles: Sequence[Any] | None = None,
                       borderaxespad=0.2)
 
 
-def _png_path(path: str | Path) -> Path:
-    """The output path with a ``.png`` suffix (as :meth:`SimulationResult.save` fixes ``.npz``)."""
-    p = Path(path)
-    if p.suffix.lower() != ".png":
-        p = p.with_suffix(".png")
-    return p
-
-
 def _finish(fig: Figure, path: str | Path, return_figure: bool) -> Path | tuple[Path, Figure]:
-    """Save ``fig`` as PNG (atomically); return the path, and the figure when asked."""
-    p = _png_path(path)
-    with atomic_open(p) as f:
-        fig.savefig(f, dpi=DPI, format="png")
+    """Save ``fig`` as PNG at :data:`DPI`; return the path, and the figure when asked."""
+    p = save_png(fig, path, DPI)
     return (p, fig) if return_figure else p
 
 
@@ -291,8 +257,8 @@ def trajectory_figure(
     """
     tt = _check_array("t", t, (None,))
     pp = _check_array("pose", pose, (tt.shape[0], 5))
-    fig = _new_figure((FIGURE_WIDTH_IN, 6.5), (0.75, 0.2, 0.65, 0.55 + LEGEND_ROW_IN),
-                      wspace=0.28, hspace=0.45)
+    fig = new_figure((FIGURE_WIDTH_IN, 6.5), margins=(0.75, 0.2, 0.65, 0.55 + LEGEND_ROW_IN),
+                     wspace=0.28, hspace=0.45)
     grid = fig.add_gridspec(2, 3, **_grid_box(fig))
     for j, (name, scale, unit) in enumerate(_POSE_UNITS):
         ax = fig.add_subplot(grid[j // 3, j % 3])
@@ -356,8 +322,8 @@ def identification_figure(
     mo = _check_array("model", model, (n, 6))
     err = mo - th
 
-    fig = _new_figure((FIGURE_WIDTH_IN, 8.5), (0.75, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
-                      wspace=0.22, hspace=0.28)
+    fig = new_figure((FIGURE_WIDTH_IN, 8.5), margins=(0.75, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
+                     wspace=0.22, hspace=0.28)
     outer = fig.add_gridspec(2, 3, **_grid_box(fig))
     for i in range(6):
         row, col = 2 * (i // 3), i % 3
@@ -419,8 +385,8 @@ def forces_figure(
     """
     runs, names = _check_results(results, labels, ("forces_actual", "forces_theory"))
     _check_same_theory(runs)
-    fig = _new_figure((FIGURE_WIDTH_IN, 7.0), (0.9, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
-                      wspace=0.25, hspace=0.2)
+    fig = new_figure((FIGURE_WIDTH_IN, 7.0), margins=(0.9, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
+                     wspace=0.25, hspace=0.2)
     axes = _six_panels(fig)
     for i, ax in enumerate(axes):
         for r, name in zip(runs, names, strict=True):
@@ -465,8 +431,8 @@ def force_error_figure(
         InputError: Empty ``results``, a label count that does not match, or malformed arrays.
     """
     runs, names = _check_results(results, labels, ("forces_actual", "forces_theory"))
-    fig = _new_figure((FIGURE_WIDTH_IN, 7.5), (0.8, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
-                      wspace=0.27, hspace=0.2)
+    fig = new_figure((FIGURE_WIDTH_IN, 7.5), margins=(0.8, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
+                     wspace=0.27, hspace=0.2)
     axes = _six_panels(fig)
     errors = [force_error(r) for r in runs]
     for i, ax in enumerate(axes):
@@ -515,8 +481,8 @@ def slider_figure(
     mm = 1e3  # [mm/m]
     pos, ref = r.sliders[:, :5] * mm, r.slider_ref[:, :5] * mm
     err = pos - ref
-    fig = _new_figure((FIGURE_WIDTH_IN, 5.5), (0.8, 0.15, 0.65, 0.55 + 2 * LEGEND_ROW_IN),
-                      wspace=0.22)
+    fig = new_figure((FIGURE_WIDTH_IN, 5.5),
+                     margins=(0.8, 0.15, 0.65, 0.55 + 2 * LEGEND_ROW_IN), wspace=0.22)
     ax_p, ax_e = fig.subplots(1, 2)
     colors = [f"C{i}" for i in range(5)]
     for i in range(5):
@@ -571,7 +537,7 @@ def internal_force_figure(
         InputError: Empty ``results``, a label count that does not match, or malformed arrays.
     """
     runs, names = _check_results(results, labels, ("forces_actual", "internal_direction"))
-    fig = _new_figure((10.0, 5.0), (0.8, 0.15, 0.45, 0.55 + 2 * LEGEND_ROW_IN))
+    fig = new_figure((10.0, 5.0), margins=(0.8, 0.15, 0.45, 0.55 + 2 * LEGEND_ROW_IN))
     ax = fig.subplots()
     for r, name in zip(runs, names, strict=True):
         f = internal_force(r)

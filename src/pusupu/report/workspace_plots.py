@@ -13,9 +13,9 @@ as a PNG and returns the path:
   each height of the grid) and its cross-section area against height, ours and the literal
   layout's.
 
-matplotlib is imported inside the functions; figures live on their own Agg canvas (the
-:mod:`pusupu.report.plots` conventions), laid out by hand: the constrained layout engine took
-half of the drawing time of these many-panel figures.
+matplotlib is imported inside the functions; figures live on their own Agg canvas
+(:func:`pusupu.canvas.new_figure`, the :mod:`pusupu.report.plots` conventions), laid out by
+hand: the constrained layout engine took half of the drawing time of these many-panel figures.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..canvas import new_figure
 from ..studies.workspace import LayoutWorkspace, WorkspaceSlice, WorkspaceStudy
 from ..trajectory import POSE_NAMES
 from ..workspace import LIMIT_NAMES
@@ -32,7 +33,6 @@ from .plots import FIGURE_WIDTH_IN, LEGEND_FONT_PT, MIN_FONT_PT, _finish, _title
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
-    from matplotlib.figure import Figure
 
 #: Display scale and unit of each coordinate (mm for positions, deg for tilts).
 _SCALE = {"x": (1e3, "mm"), "y": (1e3, "mm"), "z": (1e3, "mm"),
@@ -45,17 +45,6 @@ _LITERAL_STYLE: dict[str, Any] = {"colors": "red", "linewidths": 1.6}
 _TRAJ_STYLE: dict[str, Any] = {"color": "black", "linewidth": 1.0}
 #: Articulation contours drawn on the tilt plane [deg].
 JOINT_CONTOURS_DEG = (15.0, 30.0, 45.0)
-
-
-def _new_figure(figsize: tuple[float, float], **adjust: float) -> Figure:
-    """A Figure on its own Agg canvas with fixed margins (``subplots_adjust`` keywords)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    fig.subplots_adjust(**adjust)
-    return fig
 
 
 def _extent(sl: WorkspaceSlice) -> tuple[float, float, float, float]:
@@ -141,8 +130,8 @@ def workspace_slices_figure(study: WorkspaceStudy, path: str | Path,
     from matplotlib.lines import Line2D
 
     ours, lit = study.ours, study.literal_relaxed
-    fig = _new_figure((FIGURE_WIDTH_IN, 8.0), left=0.07, right=0.88, bottom=0.07, top=0.91,
-                      wspace=0.32, hspace=0.32)
+    fig = new_figure((FIGURE_WIDTH_IN, 8.0), left=0.07, right=0.88, bottom=0.07, top=0.91,
+                     wspace=0.32, hspace=0.32)
     axes = fig.subplots(2, 3).ravel()
     conds = [s.map.condition[s.map.valid] for s in ours.slices]
     finite = np.concatenate([c[np.isfinite(c)] for c in conds] + [np.ones(1)])
@@ -220,8 +209,8 @@ def workspace_maps_figure(study: WorkspaceStudy, path: str | Path,
             ("largest joint articulation [deg]",
              np.fmax(m.u_joint_angle_deg, m.s_joint_angle_deg), "viridis"),
         ]
-    fig = _new_figure((FIGURE_WIDTH_IN, 7.5), left=0.07, right=0.97, bottom=0.08, top=0.9,
-                      wspace=0.38, hspace=0.35)
+    fig = new_figure((FIGURE_WIDTH_IN, 7.5), left=0.07, right=0.97, bottom=0.08, top=0.9,
+                     wspace=0.38, hspace=0.35)
     axes = fig.subplots(2, 3).ravel()
     for ax, (label, values, cmap) in zip(axes, panels, strict=True):
         v = np.where(m.valid, values, np.nan)
@@ -271,8 +260,8 @@ def workspace_volume_figure(study: WorkspaceStudy, path: str | Path,
         The PNG path.
     """
     ours, lit = study.ours, study.literal_relaxed
-    fig = _new_figure((FIGURE_WIDTH_IN, 6.0), left=0.02, right=0.97, bottom=0.27, top=0.88,
-                      wspace=0.15)
+    fig = new_figure((FIGURE_WIDTH_IN, 6.0), left=0.02, right=0.97, bottom=0.27, top=0.88,
+                     wspace=0.15)
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
     _outline_3d(ax3, ours, "tab:blue")
     _outline_3d(ax3, lit, "red")

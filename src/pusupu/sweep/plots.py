@@ -16,13 +16,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io import atomic_open
+from ..canvas import new_figure, save_png
 from ..studies.claim_map import CLAIM_UNITS
 from .spec import WORKSPACE_METRICS, GridAxis, PlotSpec, SweepSpec
 
 if TYPE_CHECKING:
     import pandas as pd
 
+#: Resolution of the sweep's PNGs [dots per inch] (the claim map's too).
 DPI = 110
 #: Largest heat map whose cells get their value written in them.
 ANNOTATE_CELLS = 144
@@ -69,15 +70,6 @@ def _label(facets: list[str], combo: tuple) -> str:
     return ", ".join(f"{k}={_fmt(v)}" for k, v in zip(facets, combo, strict=True))
 
 
-def _new_figure(figsize: tuple[float, float]):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
 def plot_path(out_dir: str | Path, plot: PlotSpec) -> Path:
     """``<out_dir>/<metric>_vs_<x>[_<y>].png``."""
     tail = plot.x if plot.y is None else f"{plot.x}_{plot.y}"
@@ -108,11 +100,11 @@ def plot_sweep(frame: pd.DataFrame, plot: PlotSpec, spec: SweepSpec, out_dir: st
     finite = values[np.isfinite(values)]
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
     if plot.y is None:
-        fig = _new_figure((6.4, 4.2))
+        fig = new_figure((6.4, 4.2), layout="constrained")
         ax = fig.add_subplot()
         _line(ax, frame, plot, spec, facets, combos)
     else:
-        fig = _new_figure((4.6 * ncols + 0.8, 3.8 * nrows))
+        fig = new_figure((4.6 * ncols + 0.8, 3.8 * nrows), layout="constrained")
         axes = [fig.add_subplot(nrows, ncols, i + 1) for i in range(len(combos))]
         mappable = None
         for ax, combo in zip(axes, combos, strict=True):
@@ -126,10 +118,7 @@ def plot_sweep(frame: pd.DataFrame, plot: PlotSpec, spec: SweepSpec, out_dir: st
     medians = spec.has_random and not on_axes_random  # several draws share each grid cell
     fig.suptitle(f"{spec.name}: {plot.metric} [{unit}]" + (" (median over draws)" if medians
                                                           else ""), fontsize=10)
-    path = plot_path(out_dir, plot)
-    with atomic_open(path) as f:
-        fig.savefig(f, dpi=DPI, format="png")
-    return path
+    return save_png(fig, plot_path(out_dir, plot), DPI)
 
 
 def _select(frame: pd.DataFrame, facets: list[str], combo: tuple) -> pd.DataFrame:
