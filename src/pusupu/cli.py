@@ -2,7 +2,9 @@
 
 The parser is built from light modules only (:mod:`pusupu.options`, :mod:`pusupu.schema`), so
 that ``pusupu --help`` starts in well under 0.5 s; each command imports its study when it runs
-(the one function-local import of each handler, for that reason).
+(the one function-local import of each handler, for that reason). A command that runs a study
+hands its result (a :class:`~pusupu.studies.study.Study`) to ``_present``, which writes its
+files and figures into the ``--out`` folder, publishes it, and prints ``--json`` or its text.
 
 The simulation options are built from their declarations in :data:`pusupu.schema.SETTINGS`
 (the same that :class:`~pusupu.simulation.SimulationSettings` checks), and every number is
@@ -19,9 +21,9 @@ import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
-
-import numpy as np
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from . import __version__
 from .bench.run import MODULES as BENCH_MODULES
@@ -29,6 +31,11 @@ from .errors import DivergenceError, PusupuError, SettingError
 from .io import OutputFolder, atomic_write_text, check_output_file, dumps
 from .options import ARROW_MODES, DEFAULT_ENGINE, ENGINES, TABLE_FORMATS, TRAJECTORIES
 from .schema import MAX_INT, SCHEDULER, SETTINGS, Option
+
+if TYPE_CHECKING:  # the studies are imported by the commands that run them
+    from .studies.identification import IdentificationStudy
+    from .studies.study import Study
+    from .studies.workspace import WorkspaceStudy
 
 Handler = Callable[[argparse.Namespace], int]
 Builder = Callable[[argparse.ArgumentParser], None]
@@ -141,38 +148,7 @@ def _info(args: argparse.Namespace) -> int:
     from .simulation.engines import engine_info
     from .studies.robot_info import robot_info
 
-    info = robot_info(_robot(args), engine_info())
-    data = info.to_dict()
-    if args.json:
-        _print_json(data)
-        return 0
-    p = info.robot.params
-    g = p.geometry
-    print(f"6PUS-UPU robot ({p.source})")
-    print(f"  link L = {g.link_length} m, rails on R_A = {g.rail_radius} m at "
-          f"{list(g.rail_azimuths_deg)} deg, hinges on r = {g.platform_radius} m at "
-          f"{list(g.hinge_azimuths_deg)} deg")
-    print(f"  moving mass {info.robot.total_mass:.2f} kg; force per amp "
-          f"{p.motor.force_per_amp:.1f} N/A; reflected rotor inertia "
-          f"{p.motor.reflected_inertia:.1f} kg per slider")
-    print(f"home pose {np.array2string(info.robot.home_pose, precision=4)}")
-    print(f"  sliders {np.array2string(info.home_sliders_m, precision=4)} m")
-    print(f"  link elevation {np.array2string(info.home_link_elevation_deg, precision=2)} deg")
-    print(f"  reach margin min {info.home_reach_margin_m.min() * 1e3:.1f} mm, stroke margin "
-          f"min {info.home_stroke_margin_m.min() * 1e3:.1f} mm, cond(J_H) "
-          f"{info.home_cond_JH:.3f}")
-    for t in info.trajectories:
-        print(f"trajectory '{t.name}': {t.samples} samples over {t.duration_s} s")
-        for k, (lo, hi) in t.ranges.items():
-            unit = "m" if k in ("x", "y", "z") else "rad"
-            print(f"  {k:>5}: [{lo:+.4f}, {hi:+.4f}] {unit}")
-        print(f"  max slider speed {t.max_slider_speed_m_s * 1e3:.1f} mm/s, min reach margin "
-              f"{t.min_reach_margin_m * 1e3:.1f} mm, max cond(J_H) {t.max_cond_JH:.3f}")
-    e = info.engine
-    print(f"engine: {e['default']} (default); compiled core {e['core']}"
-          + (f", built against Pinocchio {e['core_pinocchio']} and Eigen {e['core_eigen']} "
-             f"with {e['core_compiler']} ({e['core_file']})" if "core_pinocchio" in e else ""))
-    return 0
+    return _present(args, robot_info(_robot(args), engine_info()))
 
 
 # --------------------------------------------------------------------------- check
@@ -244,6 +220,51 @@ def _staged(args: argparse.Namespace, command: str, planned: Sequence[str]) -> O
         return None
     return OutputFolder(args.out, command, force=args.force,
                         inputs=(getattr(args, "params", None),), planned=planned)
+
+
+@dataclass(frozen=True)
+class _File:
+    """A file a command writes beside its figures: its name, its writer, its results key."""
+
+    name: str
+    write: Callable[[Path], object]
+    key: str | None = None  # results key of its final path (None: not recorded)
+
+
+def _present(args: argparse.Namespace, study: Study, folder: OutputFolder | None = None, *,
+             figures: Callable[[Any, Path], list[Path]] | None = None,
+             files: Sequence[_File] = (), json_file: str | None = None,
+             fingerprint: str = "", text: Callable[[Any, dict], str] | None = None,
+             wrote: bool = False, code: int = 0) -> int:
+    """Present a computed study: publish it into its output folder, then print it.
+
+    With a folder (``--out``): each of ``files`` is written, then the figures, then
+    ``json_file`` (the results without their manifest), and the folder is published with the
+    run manifest. Then ``--json`` prints the results, else the text: ``text(study, results)``
+    or ``study.table()``, and with ``wrote`` one line per file recorded in the results.
+
+    Returns:
+        ``code``, the command's exit code.
+    """
+    data = study.to_dict()
+    if folder is not None:
+        for f in files:
+            f.write(folder.path / f.name)
+            if f.key is not None:
+                data[f.key] = str(folder.final / f.name)
+        if figures is not None:
+            data["figures"] = [str(folder.final / p.name) for p in figures(study, folder.path)]
+        if json_file is not None:
+            atomic_write_text(folder.path / json_file, dumps(data))
+        folder.publish(data, fingerprint)
+    if args.json:
+        _print_json(data)
+        return code
+    print(study.table() if text is None else text(study, data))
+    if wrote:
+        for f in [*(data[f.key] for f in files if f.key in data), *data.get("figures", [])]:
+            print(f"wrote {f}")
+    return code
 
 
 def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
@@ -341,23 +362,9 @@ def _compare(args: argparse.Namespace) -> int:
     with folder or contextlib.nullcontext():
         study = compare_controllers(robot, settings, engine=args.engine,
                                     progress=not args.no_progress)
-        data = study.to_dict()
-        if folder is not None:
-            data["figures"] = [str(folder.final / f.name)
-                               for f in comparison_figures(study, folder.path)]
-            for c, r in study.runs.items():
-                r.save(folder.path / f"{c}.npz")
-            folder.publish(data, study.runs[CONTROLLERS[0]].robot_fingerprint)
-    if args.json:
-        _print_json(data)
-        return 0
-    print(study.table1.table())
-    print("\nerror along the internal-force direction n and the rest, per branch [N]:")
-    print(study.table1.decomposition_table())
-    for c, m in study.metrics.items():
-        print(f"{c}: max slider error {1e3 * m.max_position_error:.3f} mm, peak internal "
-              f"force {m.peak_internal_force:.2f} N, wall {m.wall_s:.2f} s")
-    return 0
+        return _present(args, study, folder, figures=comparison_figures,
+                        files=[_File(f"{c}.npz", r.save) for c, r in study.runs.items()],
+                        fingerprint=study.runs[CONTROLLERS[0]].robot_fingerprint)
 
 
 # --------------------------------------------------------------------------- smith
@@ -370,7 +377,7 @@ def _smith_args(p: argparse.ArgumentParser) -> None:
          _smith_args)
 def _smith(args: argparse.Namespace) -> int:
     from .report.figures import SMITH_FIGURES, smith_figures
-    from .studies.smith import robustness_table, smith_study
+    from .studies.smith import smith_study
     from .urdf import robot_fingerprint
 
     robot = _robot(args)
@@ -379,21 +386,8 @@ def _smith(args: argparse.Namespace) -> int:
     with folder or contextlib.nullcontext():
         study = smith_study(robot, args.controller, args.delay, (args.delay_initial,), base,
                             engine=args.engine)
-        data = study.to_dict()
-        if folder is not None:
-            data["figures"] = [str(folder.final / f.name)
-                               for f in smith_figures(study, folder.path)]
-            folder.publish(data, robot_fingerprint(robot))
-    if args.json:
-        _print_json(data)
-        return 0
-    print(study.scenarios[args.delay_initial].table())
-    print()
-    print(robustness_table(study.robustness))
-    c = study.model_check
-    print(f"\nbranch-6 model vs simulated step: RMS mismatch {100 * c.rms_error:.1f} % of "
-          f"the step, max {100 * c.max_error:.1f} %, final ratio {c.final_ratio:.4f}")
-    return 0
+        return _present(args, study, folder, figures=smith_figures,
+                        fingerprint=robot_fingerprint(robot))
 
 
 # --------------------------------------------------------------------------- identify
@@ -426,12 +420,7 @@ def _identify(args: argparse.Namespace) -> int:
 
     robot = _robot(args)
     if args.search:
-        search = partition_search(robot, method=args.method)
-        if args.json:
-            _print_json(search.to_dict())
-        else:
-            print(search.table())
-        return 0
+        return _present(args, partition_search(robot, method=args.method))
     parts = args.partitions
     if parts is not None and len(parts) == 1:
         parts = parts * 5
@@ -446,34 +435,29 @@ def _identify(args: argparse.Namespace) -> int:
                 [file_trajectory_data(load_trajectory(f, robot), robot) for f in files]
                 for files in (args.train_trajectory, args.test_trajectory)))
         study = identification_study(robot, parts, args.method, sets=sets)
-        data = study.to_dict()
-        if folder is not None:
-            study.models.save(folder.path / "ts_models.npz")
-            data["model_file"] = str(folder.final / "ts_models.npz")
-            data["figures"] = [str(folder.final / f.name)
-                               for f in identification_figures(study, folder.path)]
-            folder.publish(data, robot_fingerprint(robot))
-    if args.json:
-        _print_json(data)
-        return 0
-    print(f"T-S models: partitions {tuple(data['partitions'])}, {data['rules']} rules stored, "
-          f"{data['parameters']} parameters per branch, method {args.method}, fit "
-          f"{study.fit_s:.3f} s")
+        return _present(args, study, folder, figures=identification_figures,
+                        files=[_File("ts_models.npz", study.models.save, "model_file")],
+                        fingerprint=robot_fingerprint(robot), text=_identification_text,
+                        wrote=True)
+
+
+def _identification_text(study: IdentificationStudy, data: dict) -> str:
+    """What ``pusupu identify`` prints: the fit, the data sets, the RMSE table, the means."""
     sets = data["data"]
-    print("data: " + "; ".join(f"{r} {sum(p['samples'] for p in sets[r])} samples "
-                               f"({', '.join(p['name'] for p in sets[r])})"
-                               for r in ("train", "validation", "test"))
-          + f"; training poses rank {sets['train_rank']}, condition number "
-          f"{sets['train_condition_number']:.2f}")
-    print(study.table())
     mean = data["mean_rmse_N"]
-    print(f"test RMSE, mean over the branches: T-S {mean['ts']['test']:.3f} N, affine "
-          f"{mean['affine']['test']:.3f} N (T-S gain {100 * study.gain_over_affine:.1f} %), "
-          f"Kane static floor {mean['static']['test']:.3f} N")
-    for f in [data.get("model_file"), *data.get("figures", [])]:
-        if f:
-            print(f"wrote {f}")
-    return 0
+    return "\n".join([
+        f"T-S models: partitions {tuple(data['partitions'])}, {data['rules']} rules stored, "
+        f"{data['parameters']} parameters per branch, method {study.method}, fit "
+        f"{study.fit_s:.3f} s",
+        "data: " + "; ".join(f"{r} {sum(p['samples'] for p in sets[r])} samples "
+                             f"({', '.join(p['name'] for p in sets[r])})"
+                             for r in ("train", "validation", "test"))
+        + f"; training poses rank {sets['train_rank']}, condition number "
+        f"{sets['train_condition_number']:.2f}",
+        study.table(),
+        f"test RMSE, mean over the branches: T-S {mean['ts']['test']:.3f} N, affine "
+        f"{mean['affine']['test']:.3f} N (T-S gain {100 * study.gain_over_affine:.1f} %), "
+        f"Kane static floor {mean['static']['test']:.3f} N"])
 
 
 # --------------------------------------------------------------------------- view
@@ -644,26 +628,20 @@ def _workspace(args: argparse.Namespace) -> int:
     with folder or contextlib.nullcontext():
         study = workspace_study(robot, volume_cells=args.cells, slice_cells=args.slice_cells,
                                 accel=args.accel, max_joint_angle_deg=args.max_joint_angle)
-        data = study.to_dict()
-        if folder is not None:
-            data["figures"] = [str(folder.final / f.name)
-                               for f in workspace_figures(study, folder.path)]
-            atomic_write_text(folder.path / "workspace.json", dumps(data))
-            folder.publish(data, robot_fingerprint(robot))
-    if args.json:
-        _print_json(data)
-        return 0
-    print(study.table())
-    print()
-    for sentence in study.sentences():
-        print(sentence)
+        return _present(args, study, folder, figures=workspace_figures,
+                        json_file="workspace.json", fingerprint=robot_fingerprint(robot),
+                        text=_workspace_text, wrote=True)
+
+
+def _workspace_text(study: WorkspaceStudy, data: dict) -> str:
+    """What ``pusupu workspace`` prints: the table, the two sentences, the grid's speed."""
     sp = study.speed
-    print(f"\n{study.poses} poses in {study.wall_s:.2f} s; volume grid "
-          f"{args.cells}^3: {sp.get('classify_poses_per_s', 0.0):.0f} poses/s classified, "
-          f"{sp.get('maps_poses_per_s', 0.0):.0f} poses/s with the force maps of the valid ones")
-    for f in data.get("figures", []):
-        print(f"wrote {f}")
-    return 0
+    return "\n".join([
+        study.table(), "", *study.sentences(),
+        f"\n{study.poses} poses in {study.wall_s:.2f} s; volume grid "
+        f"{study.volume_cells}^3: {sp.get('classify_poses_per_s', 0.0):.0f} poses/s "
+        f"classified, {sp.get('maps_poses_per_s', 0.0):.0f} poses/s with the force maps of "
+        f"the valid ones"])
 
 
 # --------------------------------------------------------------------------- bench

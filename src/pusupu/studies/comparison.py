@@ -52,6 +52,16 @@ class ControllerComparison:
         return {"table1": self.table1.to_dict(),
                 "runs": {c: self.metrics[c].to_dict() for c in ("fuzzy-pi", "force-pi")}}
 
+    def table(self) -> str:
+        """Table 1, its split along the internal-force direction, and each run's figures."""
+        return "\n".join([
+            self.table1.table(),
+            "\nerror along the internal-force direction n and the rest, per branch [N]:",
+            self.table1.decomposition_table(),
+            *(f"{c}: max slider error {1e3 * m.max_position_error:.3f} mm, peak internal "
+              f"force {m.peak_internal_force:.2f} N, wall {m.wall_s:.2f} s"
+              for c, m in self.metrics.items())])
+
     @property
     def fuzzy_better(self) -> int:
         """Branches in which fuzzy-PI has the smaller force error."""

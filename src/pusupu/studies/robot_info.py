@@ -82,6 +82,39 @@ class RobotInfo:
             "engine": dict(self.engine),
         }
 
+    def table(self) -> str:
+        """The summary ``pusupu info`` prints: parameters, home, trajectories, engine."""
+        p = self.robot.params
+        g = p.geometry
+        lines = [
+            f"6PUS-UPU robot ({p.source})",
+            f"  link L = {g.link_length} m, rails on R_A = {g.rail_radius} m at "
+            f"{list(g.rail_azimuths_deg)} deg, hinges on r = {g.platform_radius} m at "
+            f"{list(g.hinge_azimuths_deg)} deg",
+            f"  moving mass {self.robot.total_mass:.2f} kg; force per amp "
+            f"{p.motor.force_per_amp:.1f} N/A; reflected rotor inertia "
+            f"{p.motor.reflected_inertia:.1f} kg per slider",
+            f"home pose {np.array2string(self.robot.home_pose, precision=4)}",
+            f"  sliders {np.array2string(self.home_sliders_m, precision=4)} m",
+            f"  link elevation {np.array2string(self.home_link_elevation_deg, precision=2)} deg",
+            f"  reach margin min {self.home_reach_margin_m.min() * 1e3:.1f} mm, stroke margin "
+            f"min {self.home_stroke_margin_m.min() * 1e3:.1f} mm, cond(J_H) "
+            f"{self.home_cond_JH:.3f}"]
+        for t in self.trajectories:
+            lines.append(f"trajectory '{t.name}': {t.samples} samples over {t.duration_s} s")
+            for k, (lo, hi) in t.ranges.items():
+                unit = "m" if k in ("x", "y", "z") else "rad"
+                lines.append(f"  {k:>5}: [{lo:+.4f}, {hi:+.4f}] {unit}")
+            lines.append(f"  max slider speed {t.max_slider_speed_m_s * 1e3:.1f} mm/s, min reach "
+                         f"margin {t.min_reach_margin_m * 1e3:.1f} mm, max cond(J_H) "
+                         f"{t.max_cond_JH:.3f}")
+        e = self.engine
+        lines.append(f"engine: {e['default']} (default); compiled core {e['core']}"
+                     + (f", built against Pinocchio {e['core_pinocchio']} and Eigen "
+                        f"{e['core_eigen']} with {e['core_compiler']} ({e['core_file']})"
+                        if "core_pinocchio" in e else ""))
+        return "\n".join(lines)
+
 
 def robot_info(robot: Robot, engine: dict[str, str] | None = None) -> RobotInfo:
     """Summarise a robot.

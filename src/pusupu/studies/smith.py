@@ -216,6 +216,15 @@ class SmithStudy:
     robustness: tuple[RobustnessPoint, ...]
     model_check: ModelCheck
 
+    def table(self) -> str:
+        """Each scenario's table, the robustness table and the branch-6 model check (the CLI)."""
+        c = self.model_check
+        return "\n\n".join([*(st.table() for st in self.scenarios.values()),
+                             robustness_table(self.robustness),
+                             f"branch-6 model vs simulated step: RMS mismatch "
+                             f"{100 * c.rms_error:.1f} % of the step, max "
+                             f"{100 * c.max_error:.1f} %, final ratio {c.final_ratio:.4f}"])
+
     def to_dict(self) -> dict:
         """JSON-friendly dict (``pusupu smith --json`` and the report's results.json).
 
