@@ -13,7 +13,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-__version__ = "0.2.0.dev0"
+from ._version import __version__
 
 #: Public name -> the module that defines it.
 _API = {

@@ -37,7 +37,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .errors import OutputError
 
 #: Format tag of a run manifest.

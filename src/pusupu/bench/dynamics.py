@@ -17,9 +17,11 @@ import functools
 import numpy as np
 import pinocchio as pin
 
-from pusupu import compiled, load_robot, reference_trajectory
+from pusupu import compiled
 from pusupu.dynamics.kane import KaneModel
 from pusupu.dynamics.pinocchio_model import PinocchioModel
+from pusupu.robot import load_robot
+from pusupu.trajectory import reference_trajectory
 
 from .timing import median_seconds, ur5_rnea_us
 

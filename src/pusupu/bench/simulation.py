@@ -26,9 +26,10 @@ import tempfile
 import numpy as np
 import pinocchio as pin
 
-from pusupu import compiled, load_robot
+from pusupu import compiled
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
+from pusupu.robot import load_robot
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
 from pusupu.simulation.engines import core, python
 from pusupu.studies.reproduction import reproduce

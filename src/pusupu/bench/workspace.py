@@ -12,7 +12,7 @@ import functools
 
 import numpy as np
 
-from pusupu import load_robot
+from pusupu.robot import load_robot
 from pusupu.studies.workspace import workspace_study
 from pusupu.workspace import (
     COARSE_CELLS,
