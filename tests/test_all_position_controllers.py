@@ -10,6 +10,7 @@ along n is balanced inside the rigid mechanism, leaves the platform where it was
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -108,3 +109,16 @@ def test_compiled_engine_refuses_until_it_has_them(robot):
     """The compiled engine names the controller it does not run."""
     with pytest.raises(InputError, match="does not run controller 'position'"):
         simulate(robot, SimulationSettings(controller="position", duration=0.01), engine="core")
+
+
+def test_cli_assembly_error_option(capsys):
+    """`--assembly-error 0.3,1` is (0.3 mm in metres, seed 1); a bad value exits 2, named."""
+    from pusupu.cli import main
+
+    args = ["simulate", "--controller", "position", "--duration", "0.05", "--no-progress"]
+    assert main([*args, "--assembly-error", "0.3,1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["settings"]["assembly_error"] == [pytest.approx(3e-4), 1]
+    assert out["internal_force_peak_N"] > 10.0
+    assert main([*args, "--assembly-error", "-1"]) == 2
+    assert "assembly_error" in capsys.readouterr().err

@@ -267,10 +267,29 @@ def _present(args: argparse.Namespace, study: Study, folder: OutputFolder | None
     return code
 
 
+def _assembly_error(text: str) -> tuple[float, int]:
+    """Argparse type of ``--assembly-error SIZE_MM[,SEED]`` (:func:`parse_assembly_error`)."""
+    from .assembly import parse_assembly_error
+
+    try:
+        return parse_assembly_error(text)
+    except SettingError as exc:
+        raise argparse.ArgumentTypeError(exc.reason) from None
+
+
+def _assembly_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--assembly-error", dest="assembly_error", type=_assembly_error,
+                   default=None, metavar="SIZE_MM[,SEED]",
+                   help="random assembly errors of the plant: every per-leg component uniform "
+                   "in +-SIZE_MM millimetres, drawn with SEED (default 0); the controllers "
+                   "keep the nominal model (default: none)")
+
+
 def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
     _params(p)
     if controller:
         _setting(p, "controller")
+    _assembly_option(p)
     for name in ("dt", "duration", "trajectory", "force_entry", "speed_feedforward",
                  "inertia_feedforward", "reading", "speed_scale", "amplitude_scale",
                  "sensor_bandwidth", "sensor_bias", "sensor_quantum", "force_noise", "seed",
@@ -394,6 +413,87 @@ def _smith(args: argparse.Namespace) -> int:
                             engine=args.engine)
         return _present(args, study, folder, figures=smith_figures,
                         fingerprint=robot_fingerprint(robot))
+
+
+# --------------------------------------------------------------------------- redundancy
+def _mm_list(text: str) -> tuple[float, ...]:
+    """Argparse type: comma-separated sizes [mm] -> sizes [m], each finite and >= 0."""
+    try:
+        values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated millimetres, got "
+                                         f"{text!r}") from None
+    if not values or any(not (v >= 0.0 and v < float("inf")) for v in values):
+        raise argparse.ArgumentTypeError(f"sizes must be finite and >= 0 mm, got {text!r}")
+    return tuple(1e-3 * v for v in values)
+
+
+def _int_list(text: str) -> tuple[int, ...]:
+    """Argparse type: comma-separated integers >= 0."""
+    try:
+        values = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got "
+                                         f"{text!r}") from None
+    if any(v < 0 for v in values):
+        raise argparse.ArgumentTypeError(f"seeds must be >= 0, got {text!r}")
+    return values
+
+
+def _redundancy_args(p: argparse.ArgumentParser) -> None:
+    from .studies.redundancy import CONTROLLERS as RED_CONTROLLERS
+
+    _params(p)
+    for name in ("dt", "duration", "trajectory"):
+        _setting(p, name)
+    p.add_argument("--sizes", type=_mm_list, default=None, metavar="MM[,MM...]",
+                   help="assembly-error sizes [mm] (default 0,0.05,0.1,0.3,1)")
+    p.add_argument("--seeds", type=_int_list, default=None, metavar="N[,N...]",
+                   help="seeds of each size > 0 (default 0,1,2)")
+    p.add_argument("--controllers", default=",".join(RED_CONTROLLERS),
+                   help=f"comma-separated controllers (default {','.join(RED_CONTROLLERS)})")
+    p.add_argument("--transmission", choices=["rigid", "compliant", "both"], default="both",
+                   help="transmission cases (default both)")
+    p.add_argument("--workers", type=int, default=1, metavar="N",
+                   help="simulation processes (default 1)")
+    p.add_argument("--quick", action="store_true",
+                   help="short smoke version: 1 s runs, sizes 0,0.1,1 mm, seed 0, rigid only")
+    p.add_argument("--engine", default=None, choices=ENGINES,
+                   help="closed-loop engine (default: the one that runs the settings)")
+    _out(p)
+    _json_flag(p)
+
+
+@command("redundancy", "why redundant actuation needs force control: internal force against "
+         "assembly-error size, per controller", _redundancy_args)
+def _redundancy(args: argparse.Namespace) -> int:
+    from .options import CONTROLLERS as ALL_CONTROLLERS
+    from .report.figures import REDUNDANCY_FIGURES, redundancy_figures
+    from .studies.redundancy import SEEDS, SIZES, redundancy_study
+    from .urdf import robot_fingerprint
+
+    controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
+    bad = [c for c in controllers if c not in ALL_CONTROLLERS]
+    if bad or not controllers:
+        raise SettingError("controllers", f"expected some of {ALL_CONTROLLERS}, got "
+                           f"{args.controllers!r}")
+    if args.workers < 1:
+        raise SettingError("workers", f"expected an integer >= 1, got {args.workers}")
+    quick = args.quick
+    sizes = args.sizes or ((0.0, 0.1e-3, 1e-3) if quick else SIZES)
+    seeds = args.seeds or ((0,) if quick else SEEDS)
+    cases = {"rigid": (False,), "compliant": (True,), "both": (False, True)}[
+        "rigid" if quick and args.transmission == "both" else args.transmission]
+    over = {"duration": 1.0} if quick and args.duration is None else {}
+    robot = _robot(args)
+    base = _settings(args, **over)
+    folder = _staged(args, "redundancy", REDUNDANCY_FIGURES)
+    with folder or contextlib.nullcontext():
+        study = redundancy_study(robot, base, controllers=controllers, sizes=sizes,
+                                 seeds=seeds, compliance=cases, workers=args.workers,
+                                 engine=args.engine)
+        return _present(args, study, folder, figures=redundancy_figures,
+                        fingerprint=robot_fingerprint(robot), wrote=True)
 
 
 # --------------------------------------------------------------------------- identify

@@ -24,6 +24,7 @@ from .figures import (
     CLAIM_FIGURES,
     COMPARISON_FIGURES,
     IDENTIFICATION_FIGURES,
+    REDUNDANCY_FIGURES,
     SMITH_FIGURES,
     TRAJECTORY_FIGURES,
     WORKSPACE_FIGURES,
@@ -31,6 +32,7 @@ from .figures import (
     claim_figures,
     comparison_figures,
     identification_figures,
+    redundancy_figures,
     smith_figures,
     trajectory_figures,
     workspace_figures,
@@ -49,7 +51,8 @@ REPORT_STAGES = ("animation", "report")
 #: Every file of a report folder (``results.json`` holds the run manifest).
 REPORT_FILES = ("report.md", "index.html", "results.json", "animation.html", "ts_models.npz",
                 *(f"{c}.npz" for c in CONTROLLERS), *TRAJECTORY_FIGURES, *IDENTIFICATION_FIGURES,
-                *COMPARISON_FIGURES, *SMITH_FIGURES, *WORKSPACE_FIGURES, *CLAIM_FIGURES)
+                *COMPARISON_FIGURES, *SMITH_FIGURES, *WORKSPACE_FIGURES, *CLAIM_FIGURES,
+                *REDUNDANCY_FIGURES)
 
 
 def _images(paths: list[Path]) -> str:
@@ -199,6 +202,35 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             + _images(claim_figures(claim, out)) + "\n\n" + claim.table())
 
 
+def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
+    """Why redundant actuation needs force control: internal force against assembly errors."""
+    red = rep.redundancy
+    comp = red.compliance[0]
+    late = {c: red.mean(c, comp, "internal_late") for c in red.controllers}
+    big = 1e3 * red.sizes[-1]
+    fit = red.fits[("position", comp)] if ("position", comp) in red.fits else None
+    slope = "" if fit is None else (f" All-position control's peak internal force grows by "
+                                    f"{1e-3 * fit.slope:.0f} N per mm of error (R^2 "
+                                    f"{fit.r2:.3f} over {len(red.sizes)} sizes).")
+    ratio = (late["position"][-1] / late["internal-force"][-1]
+             if "position" in late and "internal-force" in late else float("nan"))
+    return ("8. Why redundant actuation needs force control",
+            "Six position servos on a five-degree-of-freedom mechanism fight when the real "
+            "geometry differs from the nominal one their references come from. Each "
+            "controller on plants with random assembly errors (every per-leg component "
+            "uniform in +-size, seed " + ", ".join(str(s) for s in red.seeds) + "), the "
+            f"drives saturating at {rep.robot.params.motor.peak_current:g} A, "
+            f"{'compliant' if comp else 'rigid'} transmissions, {red.duration:g} s of the "
+            f"trajectory. At {big:g} mm the internal force held at the end (the last tenth's "
+            "mean |n^T F|) is "
+            + ", ".join(f"{late[c][-1]:.1f} N ({c})" for c in red.controllers) + "."
+            + slope + f" The internal-force PI along n holds {ratio:.0f}x less than plain "
+            "all-position control; the paper's hybrid schemes, branch 6 force-controlled, "
+            "keep it at their force loop's error. The full grid (more sizes and seeds, "
+            "compliant screws): `pusupu redundancy`; discussion in docs/redundancy.md.\n\n"
+            + _images(redundancy_figures(red, out)) + "\n\n" + red.table())
+
+
 def _summary(r: dict) -> str:
     """Findings at a glance, every number from this run's results."""
     dyn = max(v["max_rel_force_error"] for v in r["dynamics"].values())
@@ -211,6 +243,11 @@ def _summary(r: dict) -> str:
     zpeak = [v["peak_internal_force_N"] for v in zero.values()]
     ident = r["identification"]
     mean, test = ident["mean_rmse_N"], ident["rmse_N"]["ts"]["test"]
+    red = r["redundancy"]
+    big = max(red["sizes_m"])
+    late = {c: [x["internal_late"] for x in red["runs"] if x["controller"] == c
+                and x["size"] == big] for c in red["controllers"]}
+    late_mean = {c: sum(v) / len(v) for c, v in late.items() if v}
     return "\n".join([
         f"* Kane's method and the Pinocchio constrained reference agree to {dyn:.1e} (relative) "
         f"on both trajectories and on random states.",
@@ -229,7 +266,11 @@ def _summary(r: dict) -> str:
         f"{zpeak[1]:.0f} N without and {zpeak[2]:.0f} N with the Smith predictor (undelayed "
         f"{zpeak[0]:.0f} N).",
         "* Delay line holding the static command: internal-force peak "
-        + ", ".join(f"{peak[k]:.1f} N ({k})" for k in hold) + "."])
+        + ", ".join(f"{peak[k]:.1f} N ({k})" for k in hold) + ".",
+        f"* Why force control: with {1e3 * big:g} mm assembly errors in the plant, all six "
+        f"sliders position-servoed hold {late_mean.get('position', float('nan')):.0f} N of "
+        f"internal force at the end, the hybrid force-PI "
+        f"{late_mean.get('force-pi', float('nan')):.1f} N (section 8)."])
 
 
 def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproduction",
@@ -291,6 +332,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
                      f"docs/viewer.md."))
     sections.append(_workspace_section(rep, out))
     sections.append(_claim_section(rep, out))
+    sections.append(_redundancy_section(rep, out))
     if rep.notices:
         sections.append(("Notices raised during the run",
                          "\n".join(f"* {n}" for n in rep.notices)))

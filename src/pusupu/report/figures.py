@@ -8,9 +8,10 @@ from ..simulation import SimulationResult
 from ..studies.claim_map import ClaimMapStudy
 from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS, ControllerComparison
 from ..studies.identification import IdentificationStudy
+from ..studies.redundancy import RedundancyStudy
 from ..studies.smith import SmithStudy
 from ..studies.workspace import WorkspaceStudy
-from . import claim_plots, plots, workspace_plots
+from . import claim_plots, plots, redundancy_plots, workspace_plots
 
 #: File name of each figure, keyed by the paper figure it is the analogue of.
 FIGURE_FILES = {
@@ -30,6 +31,7 @@ FIGURE_FILES = {
     "workspace_maps": "workspace_maps.png",
     "workspace_volume": "workspace_volume.png",
     "claim_map": "claim_map.png",
+    "redundancy": "redundancy_internal_force.png",
 }
 #: The caption of each figure in the report (what it shows and how to read it).
 FIGURE_CAPTIONS = {
@@ -68,6 +70,12 @@ FIGURE_CAPTIONS = {
     "claim_map": "No paper figure. Where the paper's claim holds, on the fixed slice: in how "
                  "many of the six branches fuzzy-PI has the smaller force error at each point "
                  "(green, 6/6: Table 1's claim), and the mean improvement (E_P - E_T) / E_P.",
+    "redundancy": "No paper figure: why redundant actuation needs force control. Internal "
+                  "force |n^T F| against the size of random assembly errors of the plant, per "
+                  "controller (filled: held at the end, mean of the last tenth; open: peak, "
+                  "start-up included), drives saturating at their current limit; rigid and "
+                  "compliant transmissions. All-position control grows with the misfit; the "
+                  "hybrid schemes stay at their force loop's error.",
 }
 #: The files each figure function writes (checked against an output folder before a run).
 TRAJECTORY_FIGURES = (FIGURE_FILES["fig7"],)
@@ -78,6 +86,7 @@ RUN_FIGURES = tuple(FIGURE_FILES[k] for k in ("run_forces", "run_force_error", "
 WORKSPACE_FIGURES = tuple(FIGURE_FILES[k] for k in ("workspace_slices", "workspace_maps",
                                                     "workspace_volume"))
 CLAIM_FIGURES = (FIGURE_FILES["claim_map"],)
+REDUNDANCY_FIGURES = (FIGURE_FILES["redundancy"],)
 
 
 def caption(path: Path | str) -> str:
@@ -165,3 +174,8 @@ def workspace_figures(study: WorkspaceStudy, out: Path) -> list[Path]:
 def claim_figures(study: ClaimMapStudy, out: Path) -> list[Path]:
     """The claim map's heat map: branches where fuzzy-PI wins at each point of the slice."""
     return [claim_plots.claim_map_figure(study, out / FIGURE_FILES["claim_map"])]
+
+
+def redundancy_figures(study: RedundancyStudy, out: Path) -> list[Path]:
+    """Internal force against assembly-error size, per controller and transmission case."""
+    return [redundancy_plots.redundancy_figure(study, out / FIGURE_FILES["redundancy"])]

@@ -36,6 +36,9 @@ CONTROLLERS = ("force-pi", "fuzzy-pi", "position", "internal-force")
 SIZES = (0.0, 0.05e-3, 0.1e-3, 0.3e-3, 1.0e-3)
 #: Seeds of the random assembly errors of each size > 0.
 SEEDS = (0, 1, 2)
+#: The reproduction's slice: (sizes [m], seeds, compliance cases, duration [s]); ``pusupu
+#: redundancy`` runs the whole grid.
+REPRODUCTION_SLICE = ((0.0, 0.1e-3, 0.3e-3, 1.0e-3), (0,), (False,), 3.0)
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,11 @@ class RedundancyStudy:
         return np.array(out)
 
     def table(self) -> str:
-        """Markdown table: seed-mean peak and RMS internal force per controller and size."""
+        """Markdown table: seed means of the peak, late and RMS |n . F| and the peak current.
+
+        "late" is the mean over the last tenth of the run; the slope and R^2 are those of the
+        peak's line (:attr:`fits`).
+        """
         sizes = " | ".join(f"{1e3 * s:g} mm" for s in self.sizes)
         lines = [f"| controller | transmission | quantity | {sizes} | slope [N/mm] | R^2 |",
                  "|---|---|---|" + "---|" * (len(self.sizes) + 2)]
@@ -146,6 +153,7 @@ class RedundancyStudy:
             for comp in self.compliance:
                 fit = self.fits[(c, comp)]
                 for field, label in (("internal_peak", "peak n.F [N]"),
+                                     ("internal_late", "late n.F [N]"),
                                      ("internal_rms", "RMS n.F [N]"),
                                      ("peak_current", "peak current [A]")):
                     vals = " | ".join(f"{v:.1f}" if field != "peak_current" else f"{v:.2f}"

@@ -26,6 +26,7 @@ from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
 from .dynamics_check import DynamicsCheck, check_dynamics
 from .identification import IdentificationStudy, identification_study
+from .redundancy import REPRODUCTION_SLICE, RedundancyStudy, redundancy_study
 from .smith import DELAY_RATIOS, GAIN_RATIOS, SmithStudy, smith_study
 from .workspace import WorkspaceStudy, workspace_study
 
@@ -36,7 +37,7 @@ T = TypeVar("T")
 
 #: The computing stages, in order (the report adds "animation" and "report").
 STAGES = ("trajectory and dynamics", "MuJoCo cross-check", "identification", "controllers",
-          "delay and Smith", "workspace", "claim map")
+          "delay and Smith", "workspace", "claim map", "redundancy")
 
 #: Trajectory samples of the dynamics check and simulated time per run in ``quick`` mode.
 QUICK_SAMPLES = 200
@@ -60,6 +61,8 @@ class Reproduction:
             layout (coarse grids).
         claim: Where the paper's claim holds: both controllers over the fixed slice
             :data:`~pusupu.studies.claim_map.CLAIM_SLICE` of the claim map.
+        redundancy: Why redundant actuation needs force control: the four controllers on
+            plants with assembly errors (:data:`~pusupu.studies.redundancy.REPRODUCTION_SLICE`).
         stage_s: Wall time of each stage of :data:`STAGES` [s].
         notices: Warnings raised during the run, prefixed with their stage, without repeats.
         machine: Python, platform, CPU count and library versions.
@@ -74,6 +77,7 @@ class Reproduction:
     mujoco: MujocoCheck | None
     workspace: WorkspaceStudy
     claim: ClaimMapStudy
+    redundancy: RedundancyStudy
     stage_s: dict[str, float]
     notices: tuple[str, ...]
     machine: dict[str, object]
@@ -87,6 +91,7 @@ class Reproduction:
                 "delay": self.smith.to_dict(),
                 "workspace": self.workspace.to_dict(),
                 "claim_map": self.claim.to_dict(),
+                "redundancy": self.redundancy.to_dict(),
                 "notices": list(self.notices), "machine": self.machine, "quick": self.quick,
                 "stage_wall_s": dict(self.stage_s)}
 
@@ -160,7 +165,12 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
                                                  fuzzy_base, ratios, gains, engine=engine))
     ws = timed(STAGES[5], lambda: workspace_study(robot))
     claim = timed(STAGES[6], lambda: claim_map_study(robot, CLAIM_SLICE, base, engine=engine))
+    sizes, seeds, cases, red_duration = REPRODUCTION_SLICE
+    red_base = dataclasses.replace(base, duration=QUICK_DURATION if quick else red_duration)
+    red = timed(STAGES[7], lambda: redundancy_study(
+        robot, red_base, sizes=(sizes[0], sizes[-1]) if quick else sizes, seeds=seeds,
+        compliance=cases, engine=engine))
     return Reproduction(robot=robot, quick=quick, dynamics=dyn, identification=ident,
                         controllers=ctl, smith=smith, mujoco=mujoco_check, workspace=ws,
-                        claim=claim, stage_s=stage_s, notices=tuple(notices),
+                        claim=claim, redundancy=red, stage_s=stage_s, notices=tuple(notices),
                         machine=machine())
