@@ -121,4 +121,4 @@ def test_cli_assembly_error_option(capsys):
     assert out["settings"]["assembly_error"] == [pytest.approx(3e-4), 1]
     assert out["internal_force_peak_N"] > 10.0
     assert main([*args, "--assembly-error", "-1"]) == 2
-    assert "assembly_error" in capsys.readouterr().err
+    assert "--assembly-error: size" in capsys.readouterr().err
