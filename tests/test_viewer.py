@@ -250,6 +250,97 @@ def test_serve_listens_on_loopback_and_close_ends_the_process(robot, reference):
         os.kill(server.pid, 0)
 
 
+#: `pusupu view`'s exit time after SIGINT, measured idle on the project's 2-core machine: 0.5 s
+#: when served, 0.1-0.5 s during start-up, plus up to the rest of the pinocchio.visualize import
+#: (about 1 s idle) when the signal lands in trimesh. Ten times that is the bound [s].
+VIEW_EXIT_BOUND = 10 * 1.5
+
+#: Runs `pusupu view` with SIGINT's default handler, whatever the shell that ran pytest set
+#: (`pytest &` in a script ignores SIGINT in every child), and sends it SIGINT when the module
+#: named by argv[1] starts importing (none when it is "-").
+VIEW_WITH_SIGINT_AT_IMPORT = r"""
+import os, runpy, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+target = sys.argv.pop(1)
+class SigintAtImport:
+    def find_spec(self, name, path=None, module=None):
+        if name == target:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, SigintAtImport())
+runpy.run_module("pusupu.cli", run_name="__main__", alter_sys=True)
+"""
+
+
+def _children(pid: int) -> set[int]:
+    """Process ids of ``pid``'s children (from /proc)."""
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return {int(c) for c in f.read().split()}
+    except OSError:
+        return set()
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("point", [
+    "networkx",  # imported by trimesh inside its `except BaseException` (pinocchio.visualize)
+    "trimesh",  # imported by pinocchio.visualize, outside trimesh's own guards
+    "server starting",  # the meshcat server process exists, it does not listen yet
+    "serving",  # the URL is printed
+])
+def test_view_exits_soon_after_sigint_at_any_point_of_start_up(point):
+    """SIGINT at any point of `pusupu view`'s start-up ends it and its server within the bound."""
+    import signal
+    import time
+
+    target = point if point in ("networkx", "trimesh") else "-"
+    proc = subprocess.Popen([sys.executable, "-c", VIEW_WITH_SIGINT_AT_IMPORT, target, "view",
+                             "--trajectory", "reference", "--fps", "5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    children: set[int] = set()
+    try:
+        if point == "server starting":
+            while not children and proc.poll() is None:
+                children |= _children(proc.pid)
+                time.sleep(0.002)
+            proc.send_signal(signal.SIGINT)
+        elif point == "serving":
+            line = proc.stdout.readline()
+            assert "http://127.0.0.1:" in line, line
+            children |= _children(proc.pid)
+            proc.send_signal(signal.SIGINT)
+        sent = time.monotonic()
+        deadline = sent + VIEW_EXIT_BOUND
+        while proc.poll() is None and time.monotonic() < deadline:
+            children |= _children(proc.pid)
+            time.sleep(0.01)
+        while any(_alive(c) for c in children) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        late = proc.poll() is None
+        if late:
+            proc.kill()
+        out = proc.communicate(timeout=10)[0]
+        assert not late, f"pusupu view still ran {VIEW_EXIT_BOUND} s after SIGINT: {out[-400:]}"
+        assert not any(_alive(c) for c in children), "its meshcat server outlived it"
+        if point in ("networkx", "trimesh"):
+            assert proc.returncode == 130 and "http://" not in out, out[-400:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for c in children:
+            if _alive(c):
+                os.kill(c, signal.SIGKILL)
+
+
 def test_serve_on_a_non_loopback_host_warns(robot, reference):
     """Binding another host than loopback warns that others can reach the viewer."""
     with pytest.warns(UserWarning, match="anyone who can reach"):

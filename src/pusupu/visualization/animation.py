@@ -30,6 +30,7 @@ from ..errors import InputError
 from ..options import ARROW_MODES
 from ..robot import SLIDER_JOINTS, Robot
 from ..urdf import urdf_text
+from .interrupts import interrupts_kept
 from .result_file import check_series
 
 if TYPE_CHECKING:
@@ -80,7 +81,7 @@ MAX_MAGNIFY = 100.0
 
 def import_meshcat() -> Any:
     """Import meshcat, silencing the pyzmq deprecation warning its server module triggers."""
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), interrupts_kept():
         warnings.filterwarnings("ignore", "zmq.eventloop.ioloop is deprecated",
                                 DeprecationWarning)
         import meshcat
@@ -88,6 +89,17 @@ def import_meshcat() -> Any:
         import meshcat.commands
         import meshcat.geometry
     return meshcat
+
+
+def import_meshcat_visualizer() -> Any:
+    """Pinocchio's ``MeshcatVisualizer``, keeping a Ctrl-C that arrives while it imports.
+
+    ``pinocchio.visualize`` imports trimesh, whose ``except BaseException`` around its optional
+    imports would swallow the ``KeyboardInterrupt`` (:mod:`.interrupts`).
+    """
+    with interrupts_kept():
+        from pinocchio.visualize import MeshcatVisualizer
+    return MeshcatVisualizer
 
 
 def magnitude_colors(fraction: np.ndarray, stops: tuple = COLOR_STOPS) -> np.ndarray:
@@ -409,7 +421,7 @@ def animate(robot: Robot, t: np.ndarray, pose: np.ndarray,
             ``magnify``: a magnified pose), a bad ``fps``/``time_scale``/``arrows``/``magnify``.
     """
     meshcat = import_meshcat()
-    from pinocchio.visualize import MeshcatVisualizer  # imports meshcat
+    MeshcatVisualizer = import_meshcat_visualizer()  # noqa: N806 - a class
 
     mg = meshcat.geometry
 

@@ -124,21 +124,8 @@ class ServerProcess:
     page_url: str = ""
 
 
-def start(host: str = LOOPBACK, page: str | None = None) -> ServerProcess:
-    """Start a server bound to ``host`` that ends when this process ends.
-
-    Args:
-        host: The address both sockets bind.
-        page: An HTML page to serve at :data:`PAGE_PATH` (its script may load meshcat's viewer
-            from ``/static/main.min.js`` and connect to the websocket at ``/``).
-
-    Raises:
-        PusupuError: The server exited before printing its addresses (its message is quoted).
-    """
-    cmd = [sys.executable, "-u", "-m", __name__, "--host", host, "--parent", str(os.getpid())]
-    proc = subprocess.Popen(cmd + (["--page"] if page is not None else []),
-                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+def _read_urls(proc: subprocess.Popen, page: str | None) -> dict[str, str]:
+    """Hand the server its page and read the addresses it prints."""
     assert proc.stdout is not None and proc.stdin is not None
     with contextlib.suppress(BrokenPipeError):
         if page is not None:
@@ -158,6 +145,31 @@ def start(host: str = LOOPBACK, page: str | None = None) -> ServerProcess:
         if key in ("zmq_url", "web_url", "page_url"):
             urls[key] = value
     proc.stdout.close()
+    return urls
+
+
+def start(host: str = LOOPBACK, page: str | None = None) -> ServerProcess:
+    """Start a server bound to ``host`` that ends when this process ends.
+
+    Args:
+        host: The address both sockets bind.
+        page: An HTML page to serve at :data:`PAGE_PATH` (its script may load meshcat's viewer
+            from ``/static/main.min.js`` and connect to the websocket at ``/``).
+
+    Raises:
+        PusupuError: The server exited before printing its addresses (its message is quoted).
+    """
+    cmd = [sys.executable, "-u", "-m", __name__, "--host", host, "--parent", str(os.getpid())]
+    proc = subprocess.Popen(cmd + (["--page"] if page is not None else []),
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        urls = _read_urls(proc, page)
+    except BaseException:
+        # A Ctrl-C while the server starts: end it now, not once it notices we are gone.
+        proc.kill()
+        proc.wait()
+        raise
     return ServerProcess(process=proc, zmq_url=urls["zmq_url"], web_url=urls["web_url"],
                          page_url=urls.get("page_url", ""))
 
