@@ -166,9 +166,13 @@ def _start_view():
     import subprocess
     import sys
 
-    proc = subprocess.Popen([sys.executable, "-m", "pusupu.cli", "view", "--trajectory",
-                             "reference", "--fps", "5"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    # SIGINT's default handler whatever the shell that ran pytest set: `pytest &` in a script
+    # starts every child with SIGINT ignored, and Python then keeps it ignored.
+    run = ("import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+           "runpy.run_module('pusupu.cli', run_name='__main__', alter_sys=True)")
+    proc = subprocess.Popen([sys.executable, "-c", run, "view", "--trajectory", "reference",
+                             "--fps", "5"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
     line = proc.stdout.readline()
     assert "http://127.0.0.1:" in line, line
     children = _children(proc.pid)
