@@ -341,6 +341,57 @@ def test_view_exits_soon_after_sigint_at_any_point_of_start_up(point):
                 os.kill(c, signal.SIGKILL)
 
 
+def _free_port_pair() -> int:
+    """A port P on 127.0.0.1 with P and P + 1 both free (seeded search)."""
+    import random
+    import socket
+
+    rng = random.Random(32)
+    for _ in range(200):
+        port = rng.randrange(20000, 60000)
+        try:
+            with socket.socket() as a, socket.socket() as b:
+                a.bind(("127.0.0.1", port))
+                b.bind(("127.0.0.1", port + 1))
+        except OSError:
+            continue
+        return port
+    raise AssertionError("no two adjacent free ports found")
+
+
+def test_serve_port_is_the_first_port_tried(robot, reference):
+    """serve(port=P) serves on P, and on P + 1 when P is taken; the URL names the port bound."""
+    import socket
+
+    port = _free_port_pair()
+    for taken, expected in ((False, port), (True, port + 1)):
+        with socket.socket() as blocker:
+            if taken:
+                blocker.bind(("127.0.0.1", port))
+                blocker.listen()
+            server = serve(robot, reference.t[:20], reference.pose[:20], block=False,
+                           out=io.StringIO(), port=port)
+            try:
+                assert server.url == f"http://127.0.0.1:{expected}/pusupu/"
+                with urllib.request.urlopen(server.url, timeout=10) as resp:
+                    assert resp.status == 200
+            finally:
+                server.close()
+
+
+def test_view_port_option_shows_its_default_and_checks_its_range(capsys):
+    """`pusupu view --help` shows --port's default (7000); a port outside 1-65535 is refused."""
+    from pusupu.cli import main
+    from pusupu.visualization.meshcat_server import DEFAULT_PORT
+
+    assert main(["view", "--help"]) == 0
+    assert re.search(r"--port PORT\s.*\(default 7000\)", capsys.readouterr().out, re.S)
+    assert DEFAULT_PORT == 7000
+    for bad in ("0", "65536", "x"):
+        assert main(["view", "--port", bad]) == 2
+        assert "--port" in capsys.readouterr().err
+
+
 def test_serve_on_a_non_loopback_host_warns(robot, reference):
     """Binding another host than loopback warns that others can reach the viewer."""
     with pytest.warns(UserWarning, match="anyone who can reach"):

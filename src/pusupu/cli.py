@@ -102,6 +102,10 @@ ARROWS = Option("arrows", str, "deviation", help="force arrows shown first (the 
 MAGNIFY = Option("magnify", float, 1.0, "-", "draw the motion magnified about its first pose "
                  "(stated in the legend; 1 = true motion)", minimum=1.0, maximum=100.0)
 LOOP = Option("loop", bool, False, help="repeat the playback")
+#: meshcat's first port (pusupu.visualization.meshcat_server.DEFAULT_PORT).
+PORT = Option("port", int, 7000, help="first port the live viewer's web page tries (a busy "
+              "port is skipped for the next free one; the URL printed names it)", minimum=1,
+              maximum=65535)
 WORKERS = Option("workers", int, None, help="worker processes of a local Dask cluster "
                  "(default: CPU count)", minimum=1, maximum=4096)
 #: Fuzzy sets per input: at least 2 for a grid; past 50 no cell of 1400 training samples
@@ -494,6 +498,7 @@ def _view_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default="127.0.0.1",
                    help="address the live viewer binds (default 127.0.0.1: this machine only; "
                         "any other address is reachable by others and warned about)")
+    _option(p, PORT)
     _params(p)
 
 
@@ -534,7 +539,7 @@ def _view(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         serve(robot, *data, fps=args.fps, time_scale=args.time_scale, host=args.host,
-              arrows=args.arrows, magnify=args.magnify, loop=args.loop)
+              port=args.port, arrows=args.arrows, magnify=args.magnify, loop=args.loop)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

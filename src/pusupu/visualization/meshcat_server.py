@@ -12,9 +12,9 @@ It also serves pusupu's own page (:func:`pusupu.visualization.static_html.live_h
 legend, the arrow toggle and the playback of the standalone page) at :data:`PAGE_PATH`, read
 from its standard input at start.
 
-Run by :func:`start`; ``python -m pusupu.visualization.meshcat_server --host H --parent PID
-[--page]`` prints ``zmq_url=...``, ``web_url=...`` (and ``page_url=...``) and serves until
-terminated.
+Run by :func:`start`; ``python -m pusupu.visualization.meshcat_server --host H [--port P]
+--parent PID [--page]`` prints ``zmq_url=...``, ``web_url=...`` (and ``page_url=...``) and
+serves until terminated.
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ from ..errors import PusupuError
 #: Host the viewer binds unless told otherwise.
 LOOPBACK = "127.0.0.1"
 
+#: First port the web server tries (meshcat's); a busy port is skipped for the next one.
+DEFAULT_PORT = 7000
+
 #: Where the server serves pusupu's page.
 PAGE_PATH = "/pusupu/"
 
@@ -53,10 +56,12 @@ def _die_with_parent(parent: int) -> None:
         sys.exit(0)
 
 
-def _serve(host: str, parent: int, page: bytes | None) -> None:
+def _serve(host: str, port: int, parent: int, page: bytes | None) -> None:
     import tornado.ioloop
     import tornado.web
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    from meshcat.servers.zmqserver import DEFAULT_FILESERVER_PORT, ZMQWebSocketBridge
+
+    bound: list[int] = []
 
     class Page(tornado.web.RequestHandler):
         def get(self) -> None:
@@ -69,10 +74,21 @@ def _serve(host: str, parent: int, page: bytes | None) -> None:
             app = super().make_app()
             if page is not None:
                 app.add_handlers(r".*", [(PAGE_PATH, Page)])
-            app.listen = functools.partial(app.listen, address=host)  # not every interface
+            listen = functools.partial(app.listen, address=host)  # not every interface
+
+            def listen_from(tried: int, **kwargs: Any) -> Any:
+                # meshcat tries 7000, 7001, ... until one is free: try port, port + 1, ...
+                actual = tried - DEFAULT_FILESERVER_PORT + port
+                server = listen(actual, **kwargs)
+                bound.append(actual)
+                return server
+
+            app.listen = listen_from
             return app
 
     bridge = Bridge(host=host)
+    bridge.fileserver_port = bound[-1]
+    bridge.web_url = f"http://{host}:{bound[-1]}/static/"
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     if page is not None:
@@ -99,12 +115,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     """Entry point of the server process."""
     parser = argparse.ArgumentParser(description="pusupu's meshcat server")
     parser.add_argument("--host", default=LOOPBACK)
+    parser.add_argument("--port", type=int, default=DEFAULT_PORT, help="first port tried")
     parser.add_argument("--parent", type=int, required=True)
     parser.add_argument("--page", action="store_true", help="serve the page read from stdin")
     args = parser.parse_args(argv)
     page = sys.stdin.buffer.read() if args.page else None
     _die_with_parent(args.parent)
-    _serve(args.host, args.parent, page)
+    _serve(args.host, args.port, args.parent, page)
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,18 +165,22 @@ def _read_urls(proc: subprocess.Popen, page: str | None) -> dict[str, str]:
     return urls
 
 
-def start(host: str = LOOPBACK, page: str | None = None) -> ServerProcess:
+def start(host: str = LOOPBACK, page: str | None = None, port: int = DEFAULT_PORT
+          ) -> ServerProcess:
     """Start a server bound to ``host`` that ends when this process ends.
 
     Args:
         host: The address both sockets bind.
+        port: The first port the web server tries; a busy one is skipped for the next free
+            one (the URLs returned name the port bound).
         page: An HTML page to serve at :data:`PAGE_PATH` (its script may load meshcat's viewer
             from ``/static/main.min.js`` and connect to the websocket at ``/``).
 
     Raises:
         PusupuError: The server exited before printing its addresses (its message is quoted).
     """
-    cmd = [sys.executable, "-u", "-m", __name__, "--host", host, "--parent", str(os.getpid())]
+    cmd = [sys.executable, "-u", "-m", __name__, "--host", host, "--port", str(port),
+           "--parent", str(os.getpid())]
     proc = subprocess.Popen(cmd + (["--page"] if page is not None else []),
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..robot import Robot
 from .animation import RobotAnimation, animate, import_meshcat
-from .meshcat_server import LOOPBACK, start
+from .meshcat_server import DEFAULT_PORT, LOOPBACK, start
 from .static_html import live_html
 
 #: Host names that only this machine can reach.
@@ -77,7 +77,8 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
           fps: float = 30.0, time_scale: float = 1.0, *, block: bool = True,
           open_browser: bool = False, out: TextIO | None = None,
           host: str = LOOPBACK, arrows: str = "deviation", magnify: float = 1.0,
-          loop: bool = False, title: str = "pusupu: 6PUS-UPU") -> ViewerServer:
+          loop: bool = False, title: str = "pusupu: 6PUS-UPU", port: int = DEFAULT_PORT
+          ) -> ViewerServer:
     """Start a meshcat server on 127.0.0.1, print its URL and play the motion in it.
 
     Args:
@@ -98,6 +99,8 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
         magnify: Motion magnification about the first pose (1 = true motion).
         loop: Repeat the playback.
         title: Page title, also shown in the legend.
+        port: The first port the web page tries (7000); a busy one is skipped for the next
+            free one, and the URL printed names the port bound.
 
     Returns:
         The server handle (already closed when ``block`` is true).
@@ -111,7 +114,7 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
     meshcat = import_meshcat()
     anim = animate(robot, t, pose, forces_actual, forces_theory, fps=fps, time_scale=time_scale,
                    arrows=arrows, magnify=magnify, loop=loop)
-    srv = start(host, live_html(anim, title))
+    srv = start(host, live_html(anim, title), port=port)
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its own banner
             vis = meshcat.Visualizer(zmq_url=srv.zmq_url)
