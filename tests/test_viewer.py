@@ -341,6 +341,25 @@ def test_view_exits_soon_after_sigint_at_any_point_of_start_up(point):
                 os.kill(c, signal.SIGKILL)
 
 
+def test_view_started_with_sigint_ignored_says_how_to_stop_it():
+    """Started with SIGINT ignored (`pusupu view &`), the viewer names `kill PID`, and it works."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-m", "pusupu.cli", "view", "--trajectory",
+                             "reference", "--fps", "5"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        assert "http://127.0.0.1:" in proc.stdout.readline()
+        assert f"`kill {proc.pid}` stops the server" in proc.stdout.readline()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=VIEW_EXIT_BOUND) == 0  # the Ctrl-C path: stopped as asked
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
 def _free_port_pair() -> int:
     """A port P on 127.0.0.1 with P and P + 1 both free (seeded search)."""
     import random

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -131,7 +133,12 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
         if open_browser:
             webbrowser.open(server.url, new=2)
         if block:
-            print("Ctrl-C stops the server.", file=stream, flush=True)
+            # A shell's `cmd &` without job control starts cmd with SIGINT ignored, and Python
+            # keeps it so: Ctrl-C would do nothing, SIGTERM still ends the server.
+            ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+            print(f"SIGINT is ignored here (started in the background): `kill {os.getpid()}` "
+                  "stops the server." if ignored else "Ctrl-C stops the server.", file=stream,
+                  flush=True)
             with contextlib.suppress(KeyboardInterrupt):
                 while True:
                     time.sleep(0.5)
