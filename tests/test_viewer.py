@@ -250,10 +250,11 @@ def test_serve_listens_on_loopback_and_close_ends_the_process(robot, reference):
         os.kill(server.pid, 0)
 
 
-#: `pusupu view`'s exit time after SIGINT, measured idle on the project's 2-core machine: 0.5 s
-#: when served, 0.1-0.5 s during start-up, plus up to the rest of the pinocchio.visualize import
-#: (about 1 s idle) when the signal lands in trimesh. Ten times that is the bound [s].
-VIEW_EXIT_BOUND = 10 * 1.5
+#: `pusupu view`'s exit time after SIGINT once serving, 0.5 s, measured at load average 3 (the
+#: quietest the shared 2-core machine was, 2026-12-23; 0.1-0.6 s during start-up). A signal that
+#: lands in trimesh waits for the rest of that import besides (3.7 s at load 8), so the bound is
+#: generous: 30 times it [s] (the slowest exit after the fix at load 8-10 was 4.2 s).
+VIEW_EXIT_BOUND = 30 * 0.5
 
 #: Runs `pusupu view` with SIGINT's default handler, whatever the shell that ran pytest set
 #: (`pytest &` in a script ignores SIGINT in every child), and sends it SIGINT when the module
