@@ -384,9 +384,11 @@ def test_serve_port_is_the_first_port_tried(robot, reference):
     import socket
 
     port = _free_port_pair()
-    for taken, expected in ((False, port), (True, port + 1)):
+    # Taken first: P then never held a connection, so no TIME_WAIT keeps it from the free case.
+    for taken, expected in ((True, port + 1), (False, port)):
         with socket.socket() as blocker:
             if taken:
+                blocker.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
                 blocker.bind(("127.0.0.1", port))
                 blocker.listen()
             server = serve(robot, reference.t[:20], reference.pose[:20], block=False,
