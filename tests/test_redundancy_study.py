@@ -22,8 +22,7 @@ def study(robot):
 
 
 def test_position_control_fights_and_the_hybrid_does_not(study):
-    """At 0.3 mm all-position control holds > 50x the internal force of force-PI and of the
-    internal-force PI; with no error every controller holds a few newtons at most."""
+    """At 0.3 mm all-position control holds far more internal force than the other three."""
     late = {c: study.mean(c, False, "internal_late") for c in study.controllers}
     assert all(late[c][0] < 5.0 for c in study.controllers)
     assert late["position"][-1] > 50 * late["force-pi"][-1]

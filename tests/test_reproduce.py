@@ -286,7 +286,7 @@ def test_summary_is_a_list_figures_have_captions_and_docs_are_links(quick_report
     """Summary bullets are <li>; every figure has a distinct caption; docs/*.md are real links."""
     html = (quick_report / "index.html").read_text()
     summary = html.split("<h2>Summary</h2>", 1)[1].split("<h2>", 1)[0]
-    assert summary.count("<li>") == 6 and "* " not in summary
+    assert summary.count("<li>") == 7 and "* " not in summary  # incl. "Why force control"
     page = _HTMLTables()
     page.feed(html)
     pngs = sorted(p.name for p in quick_report.glob("*.png"))

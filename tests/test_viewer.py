@@ -250,6 +250,170 @@ def test_serve_listens_on_loopback_and_close_ends_the_process(robot, reference):
         os.kill(server.pid, 0)
 
 
+#: `pusupu view`'s exit time after SIGINT once serving, 0.5 s, measured at load average 3 (the
+#: quietest the shared 2-core machine was, 2026-12-23; 0.1-0.6 s during start-up). A signal that
+#: lands in trimesh waits for the rest of that import besides (3.7 s at load 8), so the bound is
+#: generous: 30 times it [s] (the slowest exit after the fix at load 8-10 was 4.2 s).
+VIEW_EXIT_BOUND = 30 * 0.5
+
+#: Runs `pusupu view` with SIGINT's default handler, whatever the shell that ran pytest set
+#: (`pytest &` in a script ignores SIGINT in every child), and sends it SIGINT when the module
+#: named by argv[1] starts importing (none when it is "-").
+VIEW_WITH_SIGINT_AT_IMPORT = r"""
+import os, runpy, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+target = sys.argv.pop(1)
+class SigintAtImport:
+    def find_spec(self, name, path=None, module=None):
+        if name == target:
+            sys.meta_path.remove(self)
+            os.kill(os.getpid(), signal.SIGINT)
+        return None
+sys.meta_path.insert(0, SigintAtImport())
+runpy.run_module("pusupu.cli", run_name="__main__", alter_sys=True)
+"""
+
+
+def _children(pid: int) -> set[int]:
+    """Process ids of ``pid``'s children (from /proc)."""
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as f:
+            return {int(c) for c in f.read().split()}
+    except OSError:
+        return set()
+
+
+def _alive(pid: int) -> bool:
+    """Whether a process exists and is not a zombie."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("point", [
+    "networkx",  # imported by trimesh inside its `except BaseException` (pinocchio.visualize)
+    "trimesh",  # imported by pinocchio.visualize, outside trimesh's own guards
+    "server starting",  # the meshcat server process exists, it does not listen yet
+    "serving",  # the URL is printed
+])
+def test_view_exits_soon_after_sigint_at_any_point_of_start_up(point):
+    """SIGINT at any point of `pusupu view`'s start-up ends it and its server within the bound."""
+    import signal
+    import time
+
+    target = point if point in ("networkx", "trimesh") else "-"
+    proc = subprocess.Popen([sys.executable, "-c", VIEW_WITH_SIGINT_AT_IMPORT, target, "view",
+                             "--trajectory", "reference", "--fps", "5"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    children: set[int] = set()
+    try:
+        if point == "server starting":
+            while not children and proc.poll() is None:
+                children |= _children(proc.pid)
+                time.sleep(0.002)
+            proc.send_signal(signal.SIGINT)
+        elif point == "serving":
+            line = proc.stdout.readline()
+            assert "http://127.0.0.1:" in line, line
+            children |= _children(proc.pid)
+            proc.send_signal(signal.SIGINT)
+        sent = time.monotonic()
+        deadline = sent + VIEW_EXIT_BOUND
+        while proc.poll() is None and time.monotonic() < deadline:
+            children |= _children(proc.pid)
+            time.sleep(0.01)
+        while any(_alive(c) for c in children) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        late = proc.poll() is None
+        if late:
+            proc.kill()
+        out = proc.communicate(timeout=10)[0]
+        assert not late, f"pusupu view still ran {VIEW_EXIT_BOUND} s after SIGINT: {out[-400:]}"
+        assert not any(_alive(c) for c in children), "its meshcat server outlived it"
+        if point in ("networkx", "trimesh"):
+            assert proc.returncode == 130 and "http://" not in out, out[-400:]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for c in children:
+            if _alive(c):
+                os.kill(c, signal.SIGKILL)
+
+
+def test_view_started_with_sigint_ignored_says_how_to_stop_it():
+    """Started with SIGINT ignored (`pusupu view &`), the viewer names `kill PID`, and it works."""
+    import signal
+
+    proc = subprocess.Popen([sys.executable, "-m", "pusupu.cli", "view", "--trajectory",
+                             "reference", "--fps", "5"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        assert "http://127.0.0.1:" in proc.stdout.readline()
+        assert f"`kill {proc.pid}` stops the server" in proc.stdout.readline()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=VIEW_EXIT_BOUND) == 0  # the Ctrl-C path: stopped as asked
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def _free_port_pair() -> int:
+    """A port P on 127.0.0.1 with P and P + 1 both free (seeded search)."""
+    import random
+    import socket
+
+    rng = random.Random(32)
+    for _ in range(200):
+        port = rng.randrange(20000, 60000)
+        try:
+            with socket.socket() as a, socket.socket() as b:
+                a.bind(("127.0.0.1", port))
+                b.bind(("127.0.0.1", port + 1))
+        except OSError:
+            continue
+        return port
+    raise AssertionError("no two adjacent free ports found")
+
+
+def test_serve_port_is_the_first_port_tried(robot, reference):
+    """serve(port=P) serves on P, and on P + 1 when P is taken; the URL names the port bound."""
+    import socket
+
+    port = _free_port_pair()
+    # Taken first: P then never held a connection, so no TIME_WAIT keeps it from the free case.
+    for taken, expected in ((True, port + 1), (False, port)):
+        with socket.socket() as blocker:
+            if taken:
+                blocker.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                blocker.bind(("127.0.0.1", port))
+                blocker.listen()
+            server = serve(robot, reference.t[:20], reference.pose[:20], block=False,
+                           out=io.StringIO(), port=port)
+            try:
+                assert server.url == f"http://127.0.0.1:{expected}/pusupu/"
+                with urllib.request.urlopen(server.url, timeout=10) as resp:
+                    assert resp.status == 200
+            finally:
+                server.close()
+
+
+def test_view_port_option_shows_its_default_and_checks_its_range(capsys):
+    """`pusupu view --help` shows --port's default (7000); a port outside 1-65535 is refused."""
+    from pusupu.cli import main
+    from pusupu.visualization.meshcat_server import DEFAULT_PORT
+
+    assert main(["view", "--help"]) == 0
+    assert re.search(r"--port PORT\s.*\(default 7000\)", capsys.readouterr().out, re.S)
+    assert DEFAULT_PORT == 7000
+    for bad in ("0", "65536", "x"):
+        assert main(["view", "--port", bad]) == 2
+        assert "--port" in capsys.readouterr().err
+
+
 def test_serve_on_a_non_loopback_host_warns(robot, reference):
     """Binding another host than loopback warns that others can reach the viewer."""
     with pytest.warns(UserWarning, match="anyone who can reach"):
