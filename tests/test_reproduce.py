@@ -45,6 +45,7 @@ def without_figures(monkeypatch):
     monkeypatch.setattr(document, "_sections", lambda rep, out: [])
     monkeypatch.setattr(document, "_workspace_section", lambda rep, out: ("6. Workspace", "-"))
     monkeypatch.setattr(document, "_claim_section", lambda rep, out: ("Claim map", "-"))
+    monkeypatch.setattr(document, "_redundancy_section", lambda rep, out: ("Redundancy", "-"))
 
 
 #: (figure, file) of every figure the quick report drew, kept by :func:`quick_report`.

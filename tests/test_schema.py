@@ -59,7 +59,10 @@ def test_choice_domains_come_from_the_options_module():
 def test_cli_options_are_the_declarations(command):
     """Each simulation option of a command has the declared default, choices and parser."""
     actions = _actions(command)
-    exposed = [n for n in SETTINGS if n in actions]
+    # assembly_error is declared in metres; its command-line form is SIZE_MM[,SEED]
+    # (pusupu.assembly.parse_assembly_error, tested with the option in
+    # test_all_position_controllers.py).
+    exposed = [n for n in SETTINGS if n in actions and n != "assembly_error"]
     assert {"dt", "duration", "trajectory", "force_entry", "speed_feedforward"} <= set(exposed)
     for name in exposed:
         option, action = SETTINGS[name], actions[name]
