@@ -28,7 +28,10 @@ set(Boost_NO_WARN_NEW_VERSIONS ON)
 find_package(nanobind CONFIG REQUIRED)
 find_package(pinocchio 4.1.0 EXACT REQUIRED)
 
-nanobind_add_module(_core NB_STATIC engine.cpp kane.cpp)
+# One translation unit per concept (docs/core.md): the module, the engine loop and its plant
+# classes, the benchmark floors, Kane; the blocks are headers the engine includes.
+nanobind_add_module(_core NB_STATIC
+  module.cpp engine.cpp plant.cpp pinocchio_plant.cpp floors.cpp kane.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
 target_compile_definitions(_core PRIVATE
   PUSUPU_CXX_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")

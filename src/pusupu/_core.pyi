@@ -4,20 +4,22 @@ from typing import Any
 
 import numpy as np
 
+from pusupu.simulation.core_scenario import CorePlant, CoreScenario
+
 pinocchio_version: str
 eigen_version: str
 compiler: str
 
-def run_closed_loop(scenario: Any) -> dict[str, Any]:
-    """Run a pusupu.simulation.Scenario; the recorded arrays, counts, divergence, loop time."""
+def run_closed_loop(scenario: CoreScenario) -> dict[str, Any]:
+    """Run a CoreScenario; the recorded arrays, counts, divergence, loop time."""
 
-def constraint_dynamics_seconds(model: Any, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
-                                number: int) -> float:
-    """Seconds per constraintDynamics call on a PinocchioModel's plant, timed in C++."""
+def constraint_dynamics_seconds(plant: CorePlant, q: np.ndarray, v: np.ndarray,
+                                tau: np.ndarray, number: int) -> float:
+    """Seconds per constraintDynamics call on a CorePlant, timed in C++."""
 
-def rnea_seconds(model: Any, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+def rnea_seconds(plant: CorePlant, q: np.ndarray, v: np.ndarray, a: np.ndarray,
                  number: int) -> float:
-    """Seconds per rnea call on a PinocchioModel's tree, timed in C++."""
+    """Seconds per rnea call on a CorePlant's tree, timed in C++."""
 
 class Kane:
     """Kane's-method inverse dynamics with a robot's constants."""

@@ -20,6 +20,7 @@ import pinocchio as pin
 from pusupu import compiled, load_robot, reference_trajectory
 from pusupu.dynamics.kane import KaneModel
 from pusupu.dynamics.pinocchio_model import PinocchioModel
+from pusupu.simulation.core_scenario import core_plant
 
 from .timing import median_seconds, ur5_rnea_us
 
@@ -69,7 +70,7 @@ def run(quick: bool = False) -> dict[str, float]:
     out["rnea_us"] = 1e6 * median_seconds(lambda: pin.rnea(model, data, q, v, a), repeat, number)
     core = compiled.load()
     out["rnea_core_us"] = 1e6 * float(np.median(
-        [core.rnea_seconds(pm, q, v, a, number) for _ in range(repeat)]))
+        [core.rnea_seconds(core_plant(pm), q, v, a, number) for _ in range(repeat)]))
     u = ref.forces[0]
     fd = pm.forward_dynamics(q, v, u)
     assert np.max(np.abs(fd.acc - a)) < 1e-6 * max(1.0, np.abs(a).max())

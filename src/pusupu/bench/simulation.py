@@ -30,6 +30,7 @@ from pusupu import compiled, load_robot
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
+from pusupu.simulation.core_scenario import core_plant
 from pusupu.simulation.engines import core, python
 from pusupu.studies.reproduction import reproduce
 
@@ -76,8 +77,8 @@ def _core(robot, duration: float, rounds: int, number: int) -> dict[str, float]:
         p = sc.plant
         tau = np.zeros(p.model.model.nv)
         tau[p.slider_v] = sc.initial_forces
-        floor = functools.partial(compiled.load().constraint_dynamics_seconds, p.model, p.q0,
-                                  p.v0, tau, number)
+        floor = functools.partial(compiled.load().constraint_dynamics_seconds,
+                                  core_plant(p.model), p.q0, p.v0, tau, number)
         steps, floors = [], []
         for _ in range(rounds):  # back to back, so that both see the same machine load
             steps.append(core.run_timed(sc)[1] / sc.n_steps)

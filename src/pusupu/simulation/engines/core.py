@@ -1,7 +1,8 @@
 """The compiled engine: the whole closed loop of a :class:`~pusupu.simulation.Scenario` in C++.
 
-:func:`run` hands the scenario object itself to ``pusupu._core.run_closed_loop`` (src/core/
-engine.cpp), which reads its frozen attributes and numpy arrays directly and runs
+:func:`run` turns the scenario into its :class:`~pusupu.simulation.core_scenario.CoreScenario`
+(plain frozen arrays and scalars, the typed boundary) and hands that to
+``pusupu._core.run_closed_loop`` (src/core/engine.cpp), which runs
 :mod:`~pusupu.simulation.engines.python`'s loop operation by operation: the same exact-ZOH
 actuator step, force PI, Smith predictor, delay line, T–S evaluation from the
 :class:`~pusupu.identification.rule_tables.RuleTables`, the same ``constraintDynamics`` of the
@@ -17,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...compiled import load
+from ..core_scenario import core_scenario
 from ..recording import Divergence, EngineOutput
 from ..scenario import Scenario
 
@@ -25,7 +27,7 @@ _core = load()  # CoreUnavailableError (an ImportError) when the extension is mi
 
 def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
     """Run the scenario; also return the C++ loop's own wall time [s] (for benchmarks)."""
-    raw = _core.run_closed_loop(sc)
+    raw = _core.run_closed_loop(core_scenario(sc))
     div = raw["divergence"]
     out = EngineOutput(
         t=raw["t"], pose=raw["pose"], sliders=raw["sliders"], forces=raw["forces"],

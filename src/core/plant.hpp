@@ -1,0 +1,33 @@
+// The plant the closed loop drives, one class per CorePlant.kind
+// (pusupu.simulation.core_scenario.CorePlant). A new compiled plant is one more class behind
+// this interface and one line in make_plant (plant.cpp); the loop (engine.cpp) stays as it is.
+#pragma once
+
+#include <memory>
+
+#include <Eigen/Core>
+#include <nanobind/nanobind.h>
+
+namespace pusupu {
+
+/// What the loop asks of a plant (pusupu.dynamics.PinocchioModel's advance and closure_gap).
+class Plant {
+ public:
+  virtual ~Plant() = default;
+  /// Sizes of the tree's positions and velocities.
+  virtual int nq() const = 0;
+  virtual int nv() const = 0;
+  /// The constrained accelerations a(q, v, tau) [m/s^2, rad/s^2]; valid until the next call.
+  virtual const Eigen::VectorXd &accelerations(const Eigen::VectorXd &q,
+                                               const Eigen::VectorXd &v,
+                                               const Eigen::VectorXd &tau) = 0;
+  /// Largest tip-to-hinge distance of the last solve [m].
+  virtual double closure_gap() const = 0;
+  /// Sets the armature of velocity index `i` [kg] (the friction's per-step slope).
+  virtual void set_armature(int i, double value) = 0;
+};
+
+/// The plant of a CorePlant; std::invalid_argument (ValueError) naming an unknown kind.
+std::unique_ptr<Plant> make_plant(nanobind::handle plant);
+
+}  // namespace pusupu

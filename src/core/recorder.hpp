@@ -1,0 +1,81 @@
+// pusupu.simulation.recording.Recorder: the recorded samples, the T–S counts and the output
+// dict engines/core.py turns into an EngineOutput.
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <initializer_list>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+
+#include "divergence.hpp"
+
+namespace pusupu {
+
+/// A float64 numpy array of the given shape that owns `values` (moved in).
+inline nb::ndarray<nb::numpy, double> to_numpy(std::vector<double> &&values,
+                                               std::initializer_list<size_t> shape) {
+  auto *heap = new std::vector<double>(std::move(values));
+  nb::capsule owner(heap, [](void *p) noexcept { delete static_cast<std::vector<double> *>(p); });
+  return nb::ndarray<nb::numpy, double>(heap->data(), shape, owner);
+}
+
+struct Recorder {
+  size_t k = 0, clamped_steps = 0, uncovered_steps = 0;
+  std::vector<double> t, pose, sliders, forces, command6, currents, closure, max_excess;
+
+  explicit Recorder(size_t m)
+      : t(m), pose(5 * m), sliders(6 * m), forces(6 * m), command6(m), currents(6 * m),
+        closure(m) {}
+
+  void add(double time, const double p[5], const Eigen::VectorXd &q, const int64_t *sq,
+           const double f[6], double cmd6, const double cur[6], double gap) {
+    t[k] = time;
+    std::copy_n(p, 5, &pose[5 * k]);
+    for (int i = 0; i < 6; ++i) sliders[6 * k + i] = q[sq[i]];
+    std::copy_n(f, 6, &forces[6 * k]);
+    command6[k] = cmd6;
+    std::copy_n(cur, 6, &currents[6 * k]);
+    closure[k] = gap;
+    ++k;
+  }
+
+  void clamped(const std::vector<double> &excess) {
+    ++clamped_steps;
+    if (max_excess.empty()) max_excess = excess;
+    for (size_t i = 0; i < excess.size(); ++i)
+      max_excess[i] = std::max(max_excess[i], excess[i]);
+  }
+
+  /// The output dict; `stop` (with its time [s]) when the run diverged.
+  nb::dict output(const Stop *stop, double stop_time, double loop_s) {
+    const size_t m = k, na = max_excess.size();
+    auto rows = [m](std::vector<double> &v, size_t width) {
+      v.resize(m * width);
+      return std::move(v);
+    };
+    nb::dict out;
+    out["t"] = to_numpy(rows(t, 1), {m});
+    out["pose"] = to_numpy(rows(pose, 5), {m, 5});
+    out["sliders"] = to_numpy(rows(sliders, 6), {m, 6});
+    out["forces"] = to_numpy(rows(forces, 6), {m, 6});
+    out["command6"] = to_numpy(rows(command6, 1), {m});
+    out["currents"] = to_numpy(rows(currents, 6), {m, 6});
+    out["closure"] = to_numpy(rows(closure, 1), {m});
+    out["clamped_steps"] = clamped_steps;
+    out["uncovered_steps"] = uncovered_steps;
+    out["max_excess"] = to_numpy(std::move(max_excess), {na});
+    out["loop_s"] = loop_s;
+    if (stop)
+      out["divergence"] = nb::make_tuple(stop_time, stop->kind, stop->value, stop->branch,
+                                         stop->detail);
+    else out["divergence"] = nb::none();
+    return out;
+  }
+};
+
+}  // namespace pusupu
