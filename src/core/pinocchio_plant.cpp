@@ -26,7 +26,8 @@ pinocchio::SE3 placement(const View<double> &h, size_t c) {
 
 PinocchioPlant::PinocchioPlant(nb::handle plant) {
   if (scalar<std::string>(plant, "kind") != kind)
-    throw std::invalid_argument("PinocchioPlant: the CorePlant is of another kind");
+    throw std::invalid_argument("PinocchioPlant: a CorePlant of kind '" +
+                                scalar<std::string>(plant, "kind") + "'");
   model.loadFromString(scalar<std::string>(plant, "model"));
   const View<int64_t> j1 = array<int64_t>(plant, "joint1_id");
   const size_t n = j1.size();
@@ -65,6 +66,10 @@ double PinocchioPlant::closure_gap() const {  // PinocchioModel.closure_gap
     worst = std::max(worst, g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
   }
   return std::sqrt(worst);
+}
+
+std::unique_ptr<Plant> make_pinocchio_plant(nb::handle plant) {  // plant.cpp's kind table
+  return std::make_unique<PinocchioPlant>(plant);
 }
 
 }  // namespace pusupu

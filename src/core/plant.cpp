@@ -1,4 +1,5 @@
-// The compiled plants by CorePlant.kind (pusupu.simulation.core_scenario.PLANT_KINDS).
+// The compiled plants by CorePlant.kind (pusupu.simulation.core_scenario.PLANT_KINDS): one row
+// per kind, its factory defined with its class (so this file parses no Pinocchio header).
 
 #include "plant.hpp"
 
@@ -6,15 +7,30 @@
 #include <string>
 
 #include "input.hpp"
-#include "pinocchio_plant.hpp"
 
 namespace pusupu {
 
+std::unique_ptr<Plant> make_pinocchio_plant(nb::handle plant);  // pinocchio_plant.cpp
+
+namespace {
+
+struct Kind {
+  const char *name;
+  std::unique_ptr<Plant> (*make)(nb::handle plant);
+};
+const Kind kinds[] = {{"pinocchio", make_pinocchio_plant}};
+
+}  // namespace
+
 std::unique_ptr<Plant> make_plant(nb::handle plant) {
   const std::string kind = scalar<std::string>(plant, "kind");
-  if (kind == PinocchioPlant::kind) return std::make_unique<PinocchioPlant>(plant);
+  std::string known;
+  for (const Kind &k : kinds) {
+    if (kind == k.name) return k.make(plant);
+    known += (known.empty() ? "'" : ", '") + std::string(k.name) + "'";
+  }
   throw std::invalid_argument("unknown plant kind '" + kind +
-                              "': the compiled core has a plant class for 'pinocchio' only");
+                              "': the compiled core has a plant class for " + known + " only");
 }
 
 }  // namespace pusupu

@@ -1,6 +1,6 @@
 // The plant the closed loop drives, one class per CorePlant.kind
 // (pusupu.simulation.core_scenario.CorePlant). A new compiled plant is one more class behind
-// this interface and one line in make_plant (plant.cpp); the loop (engine.cpp) stays as it is.
+// this interface and one row of plant.cpp's kind table; the loop (engine.cpp) stays as it is.
 #pragma once
 
 #include <memory>
