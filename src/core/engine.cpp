@@ -1,4 +1,5 @@
-// The compiled closed-loop engine: one call runs a whole pusupu.simulation.core_scenario.CoreScenario.
+// The compiled closed-loop engine: one call runs a whole CoreScenario
+// (pusupu.simulation.core_scenario).
 //
 // It is the Python reference engine (src/pusupu/simulation/engines/python.py) transcribed
 // operation by operation, in the same order, on the same numbers: the blocks (actuator_bank.hpp,
