@@ -21,6 +21,7 @@ from pusupu import compiled
 from pusupu.dynamics.kane import KaneModel
 from pusupu.dynamics.pinocchio_model import PinocchioModel
 from pusupu.robot import load_robot
+from pusupu.simulation.core_scenario import core_plant
 from pusupu.trajectory import reference_trajectory
 
 from .timing import median_seconds, ur5_rnea_us
@@ -71,7 +72,7 @@ def run(quick: bool = False) -> dict[str, float]:
     out["rnea_us"] = 1e6 * median_seconds(lambda: pin.rnea(model, data, q, v, a), repeat, number)
     core = compiled.load()
     out["rnea_core_us"] = 1e6 * float(np.median(
-        [core.rnea_seconds(pm, q, v, a, number) for _ in range(repeat)]))
+        [core.rnea_seconds(core_plant(pm), q, v, a, number) for _ in range(repeat)]))
     u = ref.forces[0]
     fd = pm.forward_dynamics(q, v, u)
     assert np.max(np.abs(fd.acc - a)) < 1e-6 * max(1.0, np.abs(a).max())
