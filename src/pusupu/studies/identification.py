@@ -25,6 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dynamics import KaneModel
+from ..errors import InputError
 from ..force_data import (
     ROLES,
     DataSet,
@@ -38,6 +40,9 @@ from ..force_data import (
 from ..force_models import fit_default_models
 from ..identification import AffineModel, BranchForceModels
 from ..identification.exceptions import IdentificationWarning
+from ..identification.lpv import LPVFuzzyModel
+from ..identification.physics import PhysicsModel
+from ..measured_data import MeasuredData, load_measured_data
 from ..robot import Robot
 
 #: The models of the study, in table order.
@@ -304,3 +309,182 @@ def partition_search(robot: Robot, candidates: Sequence[Sequence[int]] | None = 
     return PartitionSearch(tuple(sorted(out, key=lambda r: r.validation_rmse)),
                            _mean_rmse(affine.predict(p_va), f_va),
                            _mean_rmse(static_forces(robot, p_va), f_va))
+
+
+# --------------------------------------------------------------------------- measured data
+#: The models of :func:`identify_from_data`, in table order.
+DATA_MODEL_NAMES = ("physics", "lpv", "ts", "affine", "static", "kane")
+#: Their labels in tables.
+DATA_MODEL_LABELS = {"physics": "physics regressor", "lpv": "LPV T–S", "ts": "T–S (pose)",
+                     "affine": "affine LS", "static": "Kane static", "kane": "Kane nominal"}
+
+
+def _projected(forces: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Forces (N, 6) with their component along the internal direction n (N, 6) removed."""
+    return forces - np.einsum("nk,nk->n", forces, n)[:, None] * n
+
+
+@dataclass(frozen=True, eq=False)
+class DataIdentificationStudy:
+    r"""Models of the six forces identified on measured logs, scored on held-out logs.
+
+    Every error here is of the **part the dynamics determines**: the forces projected off the
+    internal direction n (the null vector of :math:`J_H^T` at the logged pose, from the model
+    robot), :math:`(I - n n^T) F`, which is the minimum-norm force of :math:`J_H^T F` (the
+    generalised forces). The part along n, :math:`n \cdot F`, depends on the controller's
+    history, not on the state; it is reported apart (``internal``) and no model predicts it.
+
+    Attributes:
+        train: The training logs.
+        test: The held-out logs (may be empty: then only training errors).
+        logs: Description of each log (role, samples, source, filter).
+        physics: The physics regressor (weighted LS on :math:`J_H^T F`).
+        lpv: The LPV T–S model (pose premises; accelerations and rate products).
+        ts: The pose-only T–S models (the paper's), fitted on the projected forces.
+        affine: The affine baseline, fitted on the projected forces.
+        errors: ``errors[model][role]`` for model in :data:`DATA_MODEL_NAMES`.
+        internal: ``internal[role]``: RMS and mean of n . F [N].
+        fit_s: Fit time of each fitted model [s].
+    """
+
+    train: DataSet
+    test: DataSet
+    logs: tuple[dict, ...]
+    physics: PhysicsModel
+    lpv: LPVFuzzyModel
+    ts: BranchForceModels
+    affine: AffineModel
+    errors: dict[str, dict[str, ModelErrors]] = field(repr=False)
+    internal: dict[str, dict[str, float]] = field(repr=False)
+    fit_s: dict[str, float] = field(repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict (``pusupu identify --data ... --json``)."""
+        return {
+            "scored": "forces projected off the internal direction n, (I - n n^T) F",
+            "logs": list(self.logs),
+            "rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
+                       for m, by in self.errors.items()},
+            "max_error_N": {m: {r: e.max_error.tolist() for r, e in by.items()}
+                            for m, by in self.errors.items()},
+            "mean_rmse_N": {m: {r: e.mean_rmse for r, e in by.items()}
+                            for m, by in self.errors.items()},
+            "internal_force_N": self.internal, "fit_s": self.fit_s,
+            "physics": self.physics.to_dict(),
+            "lpv": {"partitions": list(self.lpv.partitions), "rules": self.lpv.n_rules,
+                    "parameters": self.lpv.n_parameters},
+            "ts": {"partitions": list(self.ts.rule_base.partitions),
+                   "rules": int(self.ts.rule_base.n_rules)},
+        }
+
+    def table(self) -> str:
+        """Markdown: RMS error of the projected forces per branch, each model and set."""
+        roles = tuple(self.errors["kane"])
+        cols = [(m, r) for m in DATA_MODEL_NAMES for r in roles]
+        head = "| branch | " + " | ".join(f"{DATA_MODEL_LABELS[m]} {r}" for m, r in cols) + " |"
+        rows = [head, "|---" * (len(cols) + 1) + "|"]
+        for i in range(6):
+            rows.append(f"| F{i + 1} | " + " | ".join(
+                f"{self.errors[m][r].rmse[i]:.3f}" for m, r in cols) + " |")
+        rows.append("| mean | " + " | ".join(f"{self.errors[m][r].mean_rmse:.3f}"
+                                             for m, r in cols) + " |")
+        est = self.physics.estimates()
+        rows.append("")
+        rows.append("| parameter | estimate | std error | nominal | unit |")
+        rows.append("|---|---|---|---|---|")
+        rows += [f"| {n} | {e.value:.5g} | {e.std_error:.2g} | {e.nominal:.5g} | {e.unit} |"
+                 for n, e in est.items() if e.identified]
+        return "\n".join(rows)
+
+
+def _as_part(item: object, robot: Robot) -> TrainingData:
+    if isinstance(item, TrainingData):
+        return item
+    if isinstance(item, MeasuredData):
+        return item.as_training_data()
+    return load_measured_data(item, robot).as_training_data()  # type: ignore[arg-type]
+
+
+def identify_from_data(robot: Robot, train: Sequence[object], test: Sequence[object] = (),
+                       partitions: Sequence[int] | None = None,
+                       lpv_partitions: int | tuple[int, ...] = 2,
+                       physics_parameters: Sequence[str] | None = None,
+                       ) -> DataIdentificationStudy:
+    """Fit the physics, LPV T–S, T–S and affine models on logs; score them on held-out logs.
+
+    Args:
+        robot: The model robot (geometry, nominal parameters, the internal direction).
+        train: Training logs: paths (CSV or Parquet, :mod:`pusupu.measured_data`),
+            :class:`~pusupu.measured_data.MeasuredData` or
+            :class:`~pusupu.force_data.TrainingData`.
+        test: Held-out logs, same kinds (scored only).
+        partitions: Fuzzy sets per input of the pose-only T–S models (None: the default).
+        lpv_partitions: Fuzzy sets per pose input of the LPV T–S model.
+        physics_parameters: Parameters the physics regressor fits (None:
+            :data:`~pusupu.identification.physics.DEFAULT_FIT`).
+
+    Returns:
+        The study (errors of the projected forces; the internal part apart).
+
+    Raises:
+        MeasuredDataError: A log breaks the schema (nothing is fitted).
+        InputError: No training log, or two logs of one role with the same name.
+    """
+    if not train:
+        raise InputError("identify_from_data: give at least one training log")
+    sets = {}
+    logs = []
+    for role, items in (("train", train), ("test", test)):
+        parts = [_as_part(x, robot) for x in items]
+        names = [p.name for p in parts]
+        if len(set(names)) != len(names):
+            raise InputError(f"{role} logs: two logs are called the same ({names}); rename")
+        sets[role] = DataSet(role, tuple(parts))
+        for x, p in zip(items, parts, strict=True):
+            logs.append({"role": role, **(x.describe() if isinstance(x, MeasuredData)
+                                           else {"name": p.name, "samples": p.n_samples})})
+    kane = KaneModel(robot)
+    tr = sets["train"]
+    kin_tr = kane.inverse_dynamics(tr.poses, tr.vel, tr.acc)
+    target = _projected(tr.forces, kin_tr.internal_direction)
+    fit_s = {}
+    t0 = time.perf_counter()
+    physics = PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc, tr.forces,
+                               None if physics_parameters is None else tuple(physics_parameters))
+    fit_s["physics"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    lpv = LPVFuzzyModel.fit(tr.poses, tr.vel, tr.acc, target, lpv_partitions)
+    fit_s["lpv"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IdentificationWarning)
+        ts = BranchForceModels.fit(tr.poses, target,
+                                   None if partitions is None else tuple(partitions))
+    fit_s["ts"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    affine = AffineModel.fit(tr.poses, target)
+    fit_s["affine"] = time.perf_counter() - t0
+    errors: dict[str, dict[str, ModelErrors]] = {m: {} for m in DATA_MODEL_NAMES}
+    internal = {}
+    for role, ds in sets.items():
+        if ds.n_samples == 0:
+            continue
+        kin = kin_tr if role == "train" else kane.inverse_dynamics(ds.poses, ds.vel, ds.acc)
+        n = kin.internal_direction
+        actual = _projected(ds.forces, n)
+        zero = np.zeros_like(ds.poses)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentificationWarning)
+            preds = {"physics": physics.predict(ds.poses, ds.vel, ds.acc),
+                     "lpv": lpv.predict(ds.poses, ds.vel, ds.acc),
+                     "ts": ts.predict(ds.poses), "affine": affine.predict(ds.poses),
+                     "static": kane.inverse_dynamics(ds.poses, zero, zero).forces,
+                     "kane": kin.forces}
+        for m, pred in preds.items():
+            errors[m][role] = ModelErrors.of(_projected(pred, n), actual)
+        lam = np.einsum("nk,nk->n", ds.forces, n)
+        internal[role] = {"rms_N": float(np.sqrt(np.mean(lam ** 2))),
+                          "mean_N": float(lam.mean()), "max_abs_N": float(np.abs(lam).max())}
+    return DataIdentificationStudy(train=sets["train"], test=sets["test"], logs=tuple(logs),
+                                   physics=physics, lpv=lpv, ts=ts, affine=affine,
+                                   errors=errors, internal=internal, fit_s=fit_s)

@@ -1,0 +1,296 @@
+r"""The physics regressor: Kane's generalised forces are linear in the dynamic parameters.
+
+Kane's equation (31) reads :math:`J_H^T F = Q(q, \dot q, \ddot q; \theta)` with Q linear in
+every mass, inertia and friction coefficient :math:`\theta` (gravity multiplies the masses; no
+term is free of a parameter). So :math:`J_H^T F = Y(q, \dot q, \ddot q)\,\theta`, and a column
+of Y is the Kane right-hand side with that parameter 1 and every other 0 (computed here by the
+numpy Kane model with its constants set so, not by a second hand-written derivation; the
+column sum with the nominal values equals the Kane model's own F', tested).
+
+What is fitted is the generalised force :math:`J_H^T F` (5 per sample): the redundant robot's
+internal force along n (the null vector of :math:`J_H^T`) cancels there, so the fit does not
+depend on the controller's preload history.
+
+Base parameters: the columns are scaled to unit norm and a QR factorisation with column
+pivoting orders them; columns whose pivot falls below :data:`BASE_RTOL` of the largest are not
+identifiable from the data (or are combinations of others) and stay at their nominal (prior)
+values, subtracted from the target. The rest are estimated by weighted least squares, each of
+the five generalised-force rows weighted by the inverse of its residual variance (two passes),
+with each estimate's standard error :math:`\sqrt{\mathrm{diag}\,\hat\sigma^2 (Y^T W Y)^{-1}}`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ..dynamics.kane import KaneModel
+from ..robot import Robot
+from .exceptions import IdentificationError
+
+#: The dynamic parameters, in column order, with their units.
+PARAMETER_UNITS = {
+    "platform_mass": "kg",
+    "platform_Ixx": "kg m^2", "platform_Iyy": "kg m^2", "platform_Izz": "kg m^2",
+    "platform_Ixy": "kg m^2", "platform_Ixz": "kg m^2", "platform_Iyz": "kg m^2",
+    "slider_mass": "kg",
+    "cross_mass": "kg",
+    "cross_inertia": "kg m^2",
+    "link_mass": "kg",
+    "link_inertia": "kg m^2",
+    "link_axial_inertia": "kg m^2",
+    "middle_upper_mass": "kg",
+    "middle_lower_mass": "kg",
+    "middle_inertia": "kg m^2",
+    "middle_axial_inertia": "kg m^2",
+    "reflected_mass": "kg",
+    "friction_viscous": "N s/m",
+    "friction_coulomb": "N",
+}
+#: Parameter names in column order.
+PARAMETER_NAMES = tuple(PARAMETER_UNITS)
+#: The parameters fitted by default. The rest (link, cross and middle-branch masses and
+#: inertias) stay at their nominal values: over the robot's small box their gravity columns are
+#: nearly collinear with the platform mass's (only a sum is identifiable; measured on a 10 s
+#: log, fitting them all gave a platform mass of -20 kg, cond 2.7e5, against 35.89 kg with
+#: this set, cond 223), and a plant change (a tool, wear, friction) moves these ones.
+DEFAULT_FIT = ("platform_mass", "platform_Ixx", "platform_Iyy", "platform_Izz", "slider_mass",
+               "reflected_mass", "friction_viscous", "friction_coulomb")
+#: Relative pivot below which a (unit-norm) regressor column is not identifiable.
+BASE_RTOL = 1e-6
+#: Velocity scale of the regressor's smoothed Coulomb column, tanh(v / scale) [m/s] (the
+#: plant's default ``friction_speed``).
+COULOMB_SPEED = 1e-3
+_IJ = {"platform_Ixx": (0, 0), "platform_Iyy": (1, 1), "platform_Izz": (2, 2),
+       "platform_Ixy": (0, 1), "platform_Ixz": (0, 2), "platform_Iyz": (1, 2)}
+
+
+def nominal_parameters(robot: Robot) -> np.ndarray:
+    """The robot's own parameter values in :data:`PARAMETER_NAMES` order (friction 0)."""
+    p = robot.params.inertia
+    i_d = robot.platform_inertia.inertia
+    values = {
+        "platform_mass": p.platform_mass,
+        **{k: i_d[i, j] for k, (i, j) in _IJ.items()},
+        "slider_mass": p.slider_mass,
+        "cross_mass": robot.cross_inertia.mass,
+        "cross_inertia": robot.cross_inertia.inertia[0, 0],
+        "link_mass": p.link_mass,
+        "link_inertia": float(np.mean([robot.leg_link_inertia(k).inertia[0, 0]
+                                       for k in range(6)])),
+        "link_axial_inertia": robot.link_inertia.inertia[2, 2],
+        "middle_upper_mass": p.middle_upper_mass,
+        "middle_lower_mass": p.middle_lower_mass,
+        "middle_inertia": (robot.middle_upper_inertia.inertia[0, 0]
+                           + robot.middle_lower_inertia.inertia[0, 0]),
+        "middle_axial_inertia": (robot.middle_upper_inertia.inertia[2, 2]
+                                 + robot.middle_lower_inertia.inertia[2, 2]),
+        "reflected_mass": 0.0, "friction_viscous": 0.0, "friction_coulomb": 0.0,
+    }
+    return np.array([float(values[k]) for k in PARAMETER_NAMES])
+
+
+class _UnitKane(KaneModel):
+    """The numpy Kane model with every dynamic constant zero but one (a regressor column)."""
+
+    def __init__(self, robot: Robot):
+        super().__init__(robot, engine="numpy")
+
+    def only(self, name: str) -> _UnitKane:
+        z = 0.0
+        self._m_d = self._m_h = self._m_l = self._ia_l = z
+        self._m_zu = self._m_zl = self._i_zu = self._i_zl = self._ia_z = self._m_c = z
+        self._i_c = z
+        self._I_d = np.zeros((3, 3))
+        self._i_l = np.zeros(6)
+        if name in _IJ:
+            i, j = _IJ[name]
+            self._I_d[i, j] = self._I_d[j, i] = 1.0
+        else:
+            attr = {"platform_mass": "_m_d", "slider_mass": "_m_h", "cross_mass": "_m_c",
+                    "cross_inertia": "_i_c", "link_mass": "_m_l",
+                    "link_axial_inertia": "_ia_l", "middle_upper_mass": "_m_zu",
+                    "middle_lower_mass": "_m_zl", "middle_inertia": "_i_zu",
+                    "middle_axial_inertia": "_ia_z"}
+            if name == "link_inertia":
+                self._i_l = np.ones(6)
+            else:
+                setattr(self, attr[name], 1.0)
+        return self
+
+
+def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
+                   acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    r"""The regressor Y (N, 5, p) and G = J_H^T (N, 5, 6) of a batch of states.
+
+    :math:`J_H^T F = Y \theta` for the slider forces F (N, 6) of a robot whose parameters are
+    :math:`\theta` in :data:`PARAMETER_NAMES` order; ``reflected_mass`` acts on the slider
+    accelerations only (a rotor's inertia seen through the screw), the friction columns are
+    :math:`J_H^T \dot s` and :math:`J_H^T \tanh(\dot s / v_s)`.
+
+    Args:
+        robot: The model robot (its geometry; its masses are not used).
+        pose: Poses (N, 5) [m, rad].
+        vel: Task rates (N, 5) [m/s, rad/s].
+        acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+
+    Returns:
+        (Y, G).
+    """
+    unit = _UnitKane(robot)
+    cols = []
+    G = mot = None
+    for name in PARAMETER_NAMES[:-3]:
+        G, rhs, mot = unit.only(name).generalized_forces(pose, vel, acc)
+        cols.append(rhs)
+    assert G is not None and mot is not None
+    for s in (mot.sliders_ddot, mot.sliders_dot, np.tanh(mot.sliders_dot / COULOMB_SPEED)):
+        cols.append(np.einsum("nij,nj->ni", G, s))
+    return np.stack(cols, axis=2), G
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One estimated dynamic parameter.
+
+    Attributes:
+        name: Its name (:data:`PARAMETER_NAMES`).
+        unit: Its unit.
+        value: The estimate (or the nominal value when not identifiable).
+        std_error: Standard error of the estimate (NaN when not identified).
+        nominal: The model robot's value.
+        identified: Whether the data determine it (a base parameter).
+    """
+
+    name: str
+    unit: str
+    value: float
+    std_error: float
+    nominal: float
+    identified: bool
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict."""
+        return {"value": self.value, "std_error": self.std_error, "unit": self.unit,
+                "nominal": self.nominal, "identified": self.identified}
+
+
+@dataclass(frozen=True, eq=False)
+class PhysicsModel:
+    r"""Kane's model with parameters fitted by weighted least squares on :math:`J_H^T F`.
+
+    Attributes:
+        robot: The model robot (geometry).
+        theta: All parameters (p,) in :data:`PARAMETER_NAMES` order (the unidentified at their
+            nominal values).
+        identified: Mask (p,) of the base parameters estimated from the data.
+        std_error: Standard errors (p,) (NaN where not identified).
+        row_weights: Weight of each generalised-force row (5,) (inverse residual variance).
+        condition_number: Condition number of the column-scaled regressor of the base set.
+        n_samples: Training samples.
+    """
+
+    robot: Robot = field(repr=False)
+    theta: np.ndarray = field(repr=False)
+    identified: np.ndarray = field(repr=False)
+    std_error: np.ndarray = field(repr=False)
+    row_weights: np.ndarray = field(repr=False)
+    condition_number: float
+    n_samples: int
+
+    @classmethod
+    def fit(cls, robot: Robot, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+            forces: np.ndarray, fit: tuple[str, ...] | None = None) -> PhysicsModel:
+        """Fit the base parameters on measured slider forces (N, 6) [N] at the states.
+
+        Args:
+            robot: The model robot (geometry and nominal values).
+            pose: Poses (N, 5) [m, rad].
+            vel: Task rates (N, 5) [m/s, rad/s].
+            acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+            forces: Slider forces (N, 6) [N] (any internal component cancels).
+            fit: Parameters to try (default :data:`DEFAULT_FIT`; ``PARAMETER_NAMES`` for
+                all); the others stay nominal.
+
+        Raises:
+            IdentificationError: Fewer samples than parameters, or nothing identifiable.
+        """
+        Y, G = kane_regressor(robot, pose, vel, acc)
+        target = np.einsum("nij,nj->ni", G, np.asarray(forces, dtype=float))
+        nominal = nominal_parameters(robot)
+        N = Y.shape[0]
+        fit = DEFAULT_FIT if fit is None else tuple(fit)
+        try_mask = np.array([n in fit for n in PARAMETER_NAMES])
+        if unknown := set(fit) - set(PARAMETER_NAMES):
+            raise IdentificationError(f"physics fit: unknown parameters {sorted(unknown)}; "
+                                      f"known: {', '.join(PARAMETER_NAMES)}")
+        A = Y.reshape(N * 5, -1)
+        b = target.reshape(-1)
+        cand = np.flatnonzero(try_mask)
+        if A.shape[0] < cand.size:
+            raise IdentificationError(f"physics fit: {N} samples give {A.shape[0]} equations "
+                                      f"for {cand.size} parameters")
+        norms = np.linalg.norm(A[:, cand], axis=0)
+        live = norms > 0
+        cand, norms = cand[live], norms[live]
+        _, R, piv = scipy.linalg.qr(A[:, cand] / norms, mode="economic", pivoting=True)
+        d = np.abs(np.diag(R))
+        if d.size == 0 or d[0] == 0:
+            raise IdentificationError("physics fit: no parameter is excited by the data")
+        base = np.sort(cand[piv[d > BASE_RTOL * d[0]]])
+        fixed = np.setdiff1d(np.arange(len(PARAMETER_NAMES)), base)
+        rhs = b - A[:, fixed] @ nominal[fixed]
+        Ab = A[:, base]
+        scale = np.linalg.norm(Ab, axis=0)
+        w = np.ones(5)
+        for _ in range(2):  # weighted LS: each generalised-force row by its residual variance
+            sw = np.tile(np.sqrt(w), N)
+            sol, *_ = np.linalg.lstsq(Ab * sw[:, None] / scale, rhs * sw, rcond=None)
+            est = sol / scale
+            res = (rhs - Ab @ est).reshape(N, 5)
+            var = np.maximum(res.var(axis=0), 1e-30 * max(1.0, float(np.mean(rhs ** 2))))
+            w = 1.0 / var
+        sw = np.tile(np.sqrt(w), N)
+        Aw = Ab * sw[:, None] / scale
+        dof = max(1, Aw.shape[0] - base.size)
+        sigma2 = float(np.sum(((rhs - Ab @ est) * sw) ** 2)) / dof
+        cov = sigma2 * np.linalg.pinv(Aw.T @ Aw) / np.outer(scale, scale)
+        theta = nominal.copy()
+        theta[base] = est
+        se = np.full(len(PARAMETER_NAMES), np.nan)
+        se[base] = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        sv = np.linalg.svd(Aw, compute_uv=False)
+        ident = np.zeros(len(PARAMETER_NAMES), bool)
+        ident[base] = True
+        return cls(robot=robot, theta=theta, identified=ident, std_error=se, row_weights=w,
+                   condition_number=float(sv[0] / sv[-1]), n_samples=N)
+
+    def generalized_forces(self, pose: np.ndarray, vel: np.ndarray,
+                           acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted J_H^T F (N, 5) and G = J_H^T (N, 5, 6) at the states."""
+        Y, G = kane_regressor(self.robot, pose, vel, acc)
+        return Y @ self.theta, G
+
+    def predict(self, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> np.ndarray:
+        """Minimum-norm slider forces (N, 6) [N]: no internal component along n."""
+        Q, G = self.generalized_forces(pose, vel, acc)
+        lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2), Q[..., None])[..., 0]
+        return np.einsum("nji,nj->ni", G, lam)
+
+    def estimates(self) -> dict[str, ParameterEstimate]:
+        """Every parameter by name, with its standard error and nominal value."""
+        nominal = nominal_parameters(self.robot)
+        return {n: ParameterEstimate(n, PARAMETER_UNITS[n], float(self.theta[i]),
+                                     float(self.std_error[i]), float(nominal[i]),
+                                     bool(self.identified[i]))
+                for i, n in enumerate(PARAMETER_NAMES)}
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict: the estimates by name, the base set, the conditioning."""
+        return {"parameters": {n: e.to_dict() for n, e in self.estimates().items()},
+                "base_parameters": [n for n, k in zip(PARAMETER_NAMES, self.identified,
+                                                      strict=True) if k],
+                "condition_number": self.condition_number, "samples": self.n_samples,
+                "row_weights": self.row_weights.tolist()}
