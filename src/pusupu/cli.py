@@ -328,6 +328,12 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     _delay_options(p, 0.0)
     _setting(p, "smith")
     _setting(p, "delay_preview")
+    p.add_argument("--log", default=None, metavar="FILE.csv",
+                   help="also write a measured log of the run (quantised encoders, noisy "
+                        "currents, load cells with bias and noise; seeded by --seed) for "
+                        "'pusupu identify --data' (docs/identification.md)")
+    p.add_argument("--log-ideal", action="store_true",
+                   help="the log's sensors are ideal (no quantisation, bias or noise)")
 
 
 @command("simulate", "one closed-loop run (hybrid force/position control; Pinocchio or MuJoCo "
@@ -338,9 +344,16 @@ def _simulate(args: argparse.Namespace) -> int:
     from .simulation import SimulationResult, run_metrics, simulate
     from .simulation.engines import resolve_engine
 
+    from .sensor_log import LOG_MARKER, SensorModels, measure, write_log
+
     robot = _robot(args)
     settings = _settings(args)
     name = settings.controller
+    if args.log is not None:
+        if not args.log.lower().endswith(".csv"):
+            raise SettingError("--log", f"the log is written as CSV: name it *.csv, got "
+                               f"{args.log!r}")
+        check_output_file(args.log, (args.params,), args.force, LOG_MARKER.encode())
     folder = _staged(args, "simulate", [f"{name}.npz", f"{name}_partial.npz", *RUN_FIGURES])
     with folder or contextlib.nullcontext():
         try:
@@ -356,6 +369,14 @@ def _simulate(args: argparse.Namespace) -> int:
         m = run_metrics(res)
         data = m.to_dict()
         data["settings"] = settings.to_dict()
+        if args.log is not None:
+            sensors = (SensorModels(encoder_counts=2 ** 52, current_noise=0.0,
+                                    load_cell_bias=0.0, load_cell_noise=0.0, seed=settings.seed)
+                       if args.log_ideal else SensorModels(seed=settings.seed))
+            write_log(args.log, measure(robot, res.t, res.sliders, res.currents,
+                                        res.forces_actual, sensors))
+            data["log_file"] = str(Path(args.log).resolve())
+            data["log_sensors"] = sensors.to_dict()
         if folder is not None:
             res.save(folder.path / f"{name}.npz")
             data["result_file"] = str(folder.final / f"{name}.npz")
@@ -375,6 +396,8 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"  figure {f}")
     if "result_file" in data:
         print(f"  result {data['result_file']}")
+    if "log_file" in data:
+        print(f"  log {data['log_file']}")
     return 0
 
 
@@ -515,6 +538,12 @@ def _identify_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test-trajectory", action="append", default=[], metavar="FILE",
                    help="a TOML/CSV trajectory file added to the held-out test set "
                         "(repeatable)")
+    p.add_argument("--data", action="append", default=[], metavar="FILE",
+                   help="a measured log (CSV or Parquet: t, x..beta or s1..s6, F1..F6 or "
+                        "i1..i6; units in brackets in the header) to fit on (repeatable); "
+                        "fits the physics, LPV T-S, T-S and affine models on it")
+    p.add_argument("--test-data", action="append", default=[], metavar="FILE",
+                   help="a measured log held out for scoring (repeatable; with --data)")
     _out(p, "folder for the models and the Fig. 9 PNG")
     _json_flag(p)
 
@@ -537,6 +566,15 @@ def _identify(args: argparse.Namespace) -> int:
     if parts is not None and len(parts) != 5:
         raise SettingError("--partitions", f"expected one count or five (one per pose input "
                            f"x, y, z, alpha, beta), got {len(parts)}")
+    if args.test_data and not args.data:
+        raise SettingError("--test-data", "held-out logs need training logs: add --data FILE")
+    if args.data:
+        from .studies.identification import identify_from_data
+
+        folder = _staged(args, "identify", [])
+        with folder or contextlib.nullcontext():
+            study_d = identify_from_data(robot, args.data, args.test_data, parts)
+            return _present(args, study_d, folder, fingerprint=robot_fingerprint(robot))
     folder = _staged(args, "identify", ["ts_models.npz", *IDENTIFICATION_FIGURES])
     with folder or contextlib.nullcontext():
         sets = None

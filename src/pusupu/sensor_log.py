@@ -9,13 +9,18 @@ is not logged (a real robot does not measure it); the loader recovers it from th
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InputError
+from .io import atomic_write_text
 from .robot import Robot
+
+#: First line of every log pusupu writes (a comment the loader skips; marks the file as ours).
+LOG_MARKER = "# pusupu sensor log"
 
 
 @dataclass(frozen=True)
@@ -66,13 +71,17 @@ def measure(robot: Robot, t: np.ndarray, sliders: np.ndarray, currents: np.ndarr
 
 
 def write_log(path: str | Path, signals: dict[str, np.ndarray]) -> Path:
-    """Write measured signals as a CSV log of the :mod:`pusupu.measured_data` schema."""
+    """Write measured signals as a CSV log of the :mod:`pusupu.measured_data` schema.
+
+    The file is written atomically (complete or not at all).
+    """
     p = Path(path)
     header = ["t[s]", *(f"s{k}[m]" for k in range(1, 7)), *(f"i{k}[A]" for k in range(1, 7)),
               *(f"F{k}[N]" for k in range(1, 7))]
     data = np.column_stack([signals["t"], signals["s"], signals["i"], signals["F"]])
-    with p.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows([[repr(float(v)) for v in row] for row in data])
-    return p
+    buf = io.StringIO()
+    buf.write(LOG_MARKER + "\n")
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([[repr(float(v)) for v in row] for row in data])
+    return atomic_write_text(p, buf.getvalue())
