@@ -341,10 +341,9 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
          _simulate_args)
 def _simulate(args: argparse.Namespace) -> int:
     from .report.figures import RUN_FIGURES, run_figures
+    from .sensor_log import LOG_MARKER, SensorModels, measure, write_log
     from .simulation import SimulationResult, run_metrics, simulate
     from .simulation.engines import resolve_engine
-
-    from .sensor_log import LOG_MARKER, SensorModels, measure, write_log
 
     robot = _robot(args)
     settings = _settings(args)
@@ -605,7 +604,10 @@ def _identification_text(study: IdentificationStudy, data: dict) -> str:
         study.table(),
         f"test RMSE, mean over the branches: T-S {mean['ts']['test']:.3f} N, affine "
         f"{mean['affine']['test']:.3f} N (T-S gain {100 * study.gain_over_affine:.1f} %), "
-        f"Kane static floor {mean['static']['test']:.3f} N"])
+        f"Kane static floor {mean['static']['test']:.3f} N",
+        *(f"models that see the rates and accelerations, test RMSE mean: "
+          + ", ".join(f"{m} {d['mean_rmse_N']['test']:.4f} N" for m, d in dyn.items())
+          for dyn in [data.get("dynamic_models", {})] if dyn)])
 
 
 # --------------------------------------------------------------------------- view

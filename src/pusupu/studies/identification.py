@@ -95,6 +95,10 @@ class IdentificationStudy:
             ``("train", "validation", "test")``.
         reference_errors: ``reference_errors[model]`` on the reference trajectory alone.
         conditioning: Rank and condition number of the training poses.
+        dynamic_errors: ``dynamic_errors[model][role]`` of the models that see the rates and
+            accelerations (``"lpv"``, ``"physics"``; :func:`identify_from_data` has them on
+            logs), fitted on the same training set, scored on the training and test sets.
+        dynamic_fit_s: Their fit times [s].
     """
 
     models: BranchForceModels
@@ -107,6 +111,8 @@ class IdentificationStudy:
     errors: dict[str, dict[str, ModelErrors]] = field(repr=False)
     reference_errors: dict[str, ModelErrors] = field(repr=False)
     conditioning: DesignConditioning = field(repr=False)
+    dynamic_errors: dict[str, dict[str, ModelErrors]] = field(default_factory=dict, repr=False)
+    dynamic_fit_s: dict[str, float] = field(default_factory=dict, repr=False)
 
     @property
     def train_rmse(self) -> np.ndarray:
@@ -139,6 +145,10 @@ class IdentificationStudy:
             "reference_path_rmse_N": {m: e.rmse.tolist()
                                       for m, e in self.reference_errors.items()},
             "test_gain_over_affine": self.gain_over_affine,
+            "dynamic_models": {m: {"rmse_N": {r: e.rmse.tolist() for r, e in by.items()},
+                                   "mean_rmse_N": {r: e.mean_rmse for r, e in by.items()},
+                                   "fit_s": self.dynamic_fit_s.get(m)}
+                               for m, by in self.dynamic_errors.items()},
         }
 
     def table(self) -> str:
@@ -166,9 +176,28 @@ def _errors(models: BranchForceModels, affine: AffineModel, robot: Robot,
             "static": ModelErrors.of(static_forces(robot, poses), forces)}
 
 
+def _dynamic_errors(robot: Robot, sets: IdentificationSets
+                    ) -> tuple[dict[str, dict[str, ModelErrors]], dict[str, float]]:
+    """The LPV T–S and physics models on the sets' training data, scored on train and test."""
+    tr = sets.train
+    t0 = time.perf_counter()
+    lpv = LPVFuzzyModel.fit(tr.poses, tr.vel, tr.acc, tr.forces)
+    t1 = time.perf_counter()
+    physics = PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc, tr.forces)
+    t2 = time.perf_counter()
+    out: dict[str, dict[str, ModelErrors]] = {"lpv": {}, "physics": {}}
+    for role in ("train", "test"):
+        ds = sets.role(role)
+        out["lpv"][role] = ModelErrors.of(lpv.predict(ds.poses, ds.vel, ds.acc), ds.forces)
+        out["physics"][role] = ModelErrors.of(physics.predict(ds.poses, ds.vel, ds.acc),
+                                              ds.forces)
+    return out, {"lpv": t1 - t0, "physics": t2 - t1}
+
+
 def identification_study(robot: Robot, partitions: Sequence[int] | None = None,
                          method: str = "rls", prior: str = "affine",
-                         sets: IdentificationSets | None = None) -> IdentificationStudy:
+                         sets: IdentificationSets | None = None,
+                         dynamic_models: bool = True) -> IdentificationStudy:
     """Fit the T–S and affine models on the training set, score them and the static floor.
 
     Args:
@@ -179,6 +208,7 @@ def identification_study(robot: Robot, partitions: Sequence[int] | None = None,
         sets: The data (``None``: :func:`~pusupu.force_data.identification_sets` of the
             robot); e.g. with a user's trajectories added
             (:func:`~pusupu.force_data.with_trajectories`).
+        dynamic_models: Also fit and score the LPV T–S and the physics models (a few seconds).
 
     Returns:
         The study.
@@ -190,12 +220,14 @@ def identification_study(robot: Robot, partitions: Sequence[int] | None = None,
     affine = AffineModel.fit(sets.train.poses, sets.train.forces)
     by_role = {r: _errors(models, affine, robot, sets.role(r)) for r in ROLES}
     reference = sets.train.part("reference")
+    dyn, dyn_s = _dynamic_errors(robot, sets) if dynamic_models else ({}, {})
     return IdentificationStudy(
         models=models, affine=affine, sets=sets, reference=reference, method=method,
         prior=prior, fit_s=float(models.fit_time_s or 0.0),
         errors={m: {r: by_role[r][m] for r in ROLES} for m in MODEL_NAMES},
         reference_errors=_errors(models, affine, robot, reference),
-        conditioning=design_conditioning(sets.train.poses))
+        conditioning=design_conditioning(sets.train.poses), dynamic_errors=dyn,
+        dynamic_fit_s=dyn_s)
 
 
 @dataclass(frozen=True)
