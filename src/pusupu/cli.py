@@ -605,7 +605,7 @@ def _identification_text(study: IdentificationStudy, data: dict) -> str:
         f"test RMSE, mean over the branches: T-S {mean['ts']['test']:.3f} N, affine "
         f"{mean['affine']['test']:.3f} N (T-S gain {100 * study.gain_over_affine:.1f} %), "
         f"Kane static floor {mean['static']['test']:.3f} N",
-        *(f"models that see the rates and accelerations, test RMSE mean: "
+        *("models that see the rates and accelerations, test RMSE mean: "
           + ", ".join(f"{m} {d['mean_rmse_N']['test']:.4f} N" for m, d in dyn.items())
           for dyn in [data.get("dynamic_models", {})] if dyn)])
 

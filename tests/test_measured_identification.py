@@ -1,0 +1,188 @@
+"""Identification from measured data: the log schema, the sensor log, the models that see the
+dynamics (physics regressor, LPV T–S) and the study that scores them (issue 29)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from pusupu.cli import main
+from pusupu.dynamics import KaneModel
+from pusupu.force_data import identification_sets
+from pusupu.identification.exceptions import IdentificationError
+from pusupu.identification.lpv import LPVFuzzyModel
+from pusupu.identification.physics import (
+    PARAMETER_NAMES,
+    PhysicsModel,
+    kane_regressor,
+    nominal_parameters,
+)
+from pusupu.measured_data import MeasuredDataError, load_measured_data
+from pusupu.sensor_log import SensorModels, measure, write_log
+from pusupu.simulation import SimulationSettings, simulate
+from pusupu.studies.identification import identify_from_data
+from pusupu.trajectory import reference_trajectory
+
+#: The issue's goal for models that see the dynamics, noise-free, held out [N].
+GOAL_RMSE_N = 0.05
+#: The issue's goal for the platform mass from a 10 s log at the default noise [-].
+GOAL_MASS_RTOL = 0.01
+#: Acceleration error of the default Savitzky–Golay filter on the reference path, relative to
+#: the largest acceleration [-] (measured 0.8 %: the smoother's gain at beta's frequency).
+SG_ACC_RTOL = 1.5e-2
+#: Round-off of a linear identity over Kane's forces of ~1e3 N [N].
+ROUNDOFF_N = 1e-9
+
+
+def _log(robot, path, traj=None, columns=None):
+    """A CSV log of a Kane trajectory: its poses, the Kane forces, optional extra columns."""
+    tr = traj or reference_trajectory(robot)
+    F = KaneModel(robot).inverse_dynamics(tr.pose, tr.vel, tr.acc).forces
+    header = ["t[s]", "x[mm]", "y[mm]", "z[mm]", "alpha[deg]", "beta[deg]",
+              *(f"F{k}[N]" for k in range(1, 7))]
+    data = np.column_stack([tr.t, 1e3 * tr.pose[:, :3], np.degrees(tr.pose[:, 3:]), F])
+    lines = [",".join(header)] + [",".join(repr(float(v)) for v in row) for row in data]
+    for (r, c), text in (columns or {}).items():
+        cells = lines[r].split(",")
+        cells[c] = text
+        lines[r] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n")
+    return tr, F
+
+
+def test_regressor_columns_sum_to_the_kane_model(robot):
+    """Y theta_nominal equals the Kane model's own generalised force F' (linear in theta)."""
+    sets = identification_sets(robot)
+    ds = sets.test.parts[0]
+    Y, G = kane_regressor(robot, ds.poses[::7], ds.vel[::7], ds.acc[::7])
+    _, rhs, _ = KaneModel(robot, engine="numpy").generalized_forces(ds.poses[::7],
+                                                                    ds.vel[::7], ds.acc[::7])
+    assert Y.shape[2] == len(PARAMETER_NAMES)
+    np.testing.assert_allclose(Y @ nominal_parameters(robot), rhs, atol=ROUNDOFF_N)
+
+
+def test_physics_fit_is_blind_to_the_internal_force_and_recovers_the_parameters(robot):
+    """Forces plus any internal component along n fit to the nominal parameters exactly."""
+    tr = identification_sets(robot).train
+    res = KaneModel(robot).inverse_dynamics(tr.poses, tr.vel, tr.acc)
+    lam = 50.0 * np.sin(np.arange(tr.n_samples) * 0.01)
+    m = PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc, res.with_internal(lam))
+    est = m.estimates()
+    assert est["platform_mass"].identified
+    assert est["platform_mass"].value == pytest.approx(robot.params.inertia.platform_mass,
+                                                       rel=1e-9)
+    assert est["friction_viscous"].value == pytest.approx(0.0, abs=1e-9)
+    assert not est["link_mass"].identified  # not in the default set: held at its nominal
+    assert np.isfinite(est["platform_mass"].std_error)
+
+
+def test_physics_fit_names_unknown_parameters(robot):
+    """An unknown parameter name is an IdentificationError listing the known ones."""
+    tr = identification_sets(robot).train
+    with pytest.raises(IdentificationError, match="platform_mass"):
+        PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc, tr.forces, fit=("plattform_mass",))
+
+
+def test_dynamic_models_reach_the_goal_noise_free(robot):
+    """Noise-free, held out: the LPV T–S and the physics model are below 0.05 N per branch."""
+    sets = identification_sets(robot)
+    tr, te = sets.train, sets.test
+    lpv = LPVFuzzyModel.fit(tr.poses, tr.vel, tr.acc, tr.forces)
+    phys = PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc, tr.forces)
+    for pred in (lpv.predict(te.poses, te.vel, te.acc),
+                 phys.predict(te.poses, te.vel, te.acc)):
+        rmse = np.sqrt(np.mean((pred - te.forces) ** 2, axis=0))
+        assert rmse.max() < GOAL_RMSE_N
+
+
+def test_loader_converts_header_units_and_derives_rates(robot, tmp_path):
+    """mm and deg in the header read as m and rad; SG rates match the trajectory's inside."""
+    tr, F = _log(robot, tmp_path / "a.csv")
+    m = load_measured_data(tmp_path / "a.csv", robot)
+    k = m.filter["trimmed_each_end"]
+    inner = slice(k, tr.t.size - k)
+    np.testing.assert_allclose(m.poses, tr.pose[inner], atol=1e-6)
+    np.testing.assert_allclose(m.vel, tr.vel[inner], atol=1e-4 * np.abs(tr.vel).max())
+    # The 10.5 Hz smoother attenuates the fastest coordinate's acceleration by ~1 %.
+    np.testing.assert_allclose(m.acc, tr.acc[inner], atol=SG_ACC_RTOL * np.abs(tr.acc).max())
+    assert m.source == "forces" and not m.resampled and m.filter["delay_s"] == 0.0
+
+
+@pytest.mark.parametrize(("cell", "text", "row", "column"), [
+    ((5, 2), "nan", 5, "y[mm]"),
+    ((7, 6), "abc", 7, "F1[N]"),
+    ((9, 0), "0.0", 9, "t[s]"),
+    ((0, 4), "alpha[m]", None, "alpha[m]"),
+])
+def test_loader_names_row_and_column(robot, tmp_path, cell, text, row, column):
+    """NaN, text, non-monotone time and a wrong unit are errors with their row and column."""
+    _log(robot, tmp_path / "b.csv", columns={cell: text})
+    with pytest.raises(MeasuredDataError) as err:
+        load_measured_data(tmp_path / "b.csv", robot)
+    assert err.value.row == row and err.value.column == column
+
+
+def test_loader_names_a_missing_column(robot, tmp_path):
+    """A log without F6 (and no currents) names the first missing force column."""
+    _log(robot, tmp_path / "c.csv", columns={(0, 11): "G6[N]"})
+    with pytest.raises(MeasuredDataError, match="F1..F6 or the currents") as err:
+        load_measured_data(tmp_path / "c.csv", robot)
+    assert err.value.column == "i1"
+
+
+def test_sensor_log_round_trip_recovers_the_pose_from_encoders(robot, tmp_path):
+    """Encoders quantised at lead/2^17 give the pose back to well under a micrometre."""
+    tr = reference_trajectory(robot)
+    kane = KaneModel(robot)
+    s, _, _ = kane.slider_motion(tr.pose, tr.vel, tr.acc)
+    F = kane.inverse_dynamics(tr.pose, tr.vel, tr.acc).forces
+    i = F / robot.params.motor.force_per_amp
+    sig = measure(robot, tr.t, s, i, F, SensorModels(current_noise=0, load_cell_bias=0,
+                                                     load_cell_noise=0))
+    q = robot.params.motor.screw_lead / 2 ** 17
+    np.testing.assert_allclose(sig["s"] / q, np.round(sig["s"] / q), atol=1e-6)
+    write_log(tmp_path / "log.csv", sig)
+    m = load_measured_data(tmp_path / "log.csv", robot)
+    k = m.filter["trimmed_each_end"]
+    assert m.position_source == "sliders"
+    np.testing.assert_allclose(m.poses, tr.pose[k:-k], atol=1e-6)
+
+
+def test_platform_mass_from_a_10s_log_at_default_noise(robot, tmp_path):
+    """A 10 s closed-loop log on a 10 % heavier platform with friction gives its mass to 1 %."""
+    tool = 0.1 * robot.params.inertia.platform_mass
+    res = simulate(robot, SimulationSettings(duration=10.0, tool_mass=tool,
+                                             friction_viscous=200.0, friction_coulomb=5.0))
+    write_log(tmp_path / "run.csv", measure(robot, res.t, res.sliders, res.currents,
+                                            res.forces_actual, SensorModels()))
+    study = identify_from_data(robot, [tmp_path / "run.csv"])
+    est = study.physics.estimates()
+    assert est["platform_mass"].value == pytest.approx(
+        robot.params.inertia.platform_mass + tool, rel=GOAL_MASS_RTOL)
+    assert est["friction_viscous"].value == pytest.approx(200.0, rel=0.05)
+
+
+def test_identify_data_cli_writes_nothing_on_a_bad_log(robot, tmp_path, capsys):
+    """A schema error exits 2 and leaves no output folder behind."""
+    _log(robot, tmp_path / "bad.csv", columns={(3, 1): "nan"})
+    out = tmp_path / "out"
+    assert main(["identify", "--data", str(tmp_path / "bad.csv"), "--out", str(out)]) == 2
+    assert "row 3" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_identify_data_cli_json_keys(robot, tmp_path, capsys):
+    """identify --data --test-data --json reports every model per set and the parameters."""
+    from pusupu.trajectory import validation_trajectory
+
+    _log(robot, tmp_path / "tr.csv")
+    _log(robot, tmp_path / "te.csv", validation_trajectory(robot))
+    assert main(["identify", "--data", str(tmp_path / "tr.csv"), "--test-data",
+                 str(tmp_path / "te.csv"), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert set(d["rmse_N"]) == {"physics", "lpv", "ts", "affine", "static", "kane"}
+    assert set(d["rmse_N"]["physics"]) == {"train", "test"}
+    assert d["physics"]["parameters"]["platform_mass"]["std_error"] >= 0
+    assert d["mean_rmse_N"]["physics"]["test"] < GOAL_RMSE_N
