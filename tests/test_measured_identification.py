@@ -1,5 +1,7 @@
-"""Identification from measured data: the log schema, the sensor log, the models that see the
-dynamics (physics regressor, LPV T–S) and the study that scores them (issue 29)."""
+"""Identification from measured data: log schema, sensor log, models that see the dynamics.
+
+The physics regressor, the LPV T–S model and the study that scores them (issue 29).
+"""
 
 from __future__ import annotations
 
@@ -13,13 +15,13 @@ from pusupu.dynamics import KaneModel
 from pusupu.force_data import identification_sets
 from pusupu.identification.exceptions import IdentificationError
 from pusupu.identification.lpv import LPVFuzzyModel
-from pusupu.identification.physics import (
+from pusupu.measured_data import MeasuredDataError, load_measured_data
+from pusupu.physics_regressor import (
     PARAMETER_NAMES,
     PhysicsModel,
     kane_regressor,
     nominal_parameters,
 )
-from pusupu.measured_data import MeasuredDataError, load_measured_data
 from pusupu.sensor_log import SensorModels, measure, write_log
 from pusupu.simulation import SimulationSettings, simulate
 from pusupu.studies.identification import identify_from_data
@@ -98,7 +100,7 @@ def test_dynamic_models_reach_the_goal_noise_free(robot):
 
 
 def test_loader_converts_header_units_and_derives_rates(robot, tmp_path):
-    """mm and deg in the header read as m and rad; SG rates match the trajectory's inside."""
+    """Mm and deg in the header read as m and rad; SG rates match the trajectory's inside."""
     tr, F = _log(robot, tmp_path / "a.csv")
     m = load_measured_data(tmp_path / "a.csv", robot)
     k = m.filter["trimmed_each_end"]
@@ -174,7 +176,7 @@ def test_identify_data_cli_writes_nothing_on_a_bad_log(robot, tmp_path, capsys):
 
 
 def test_identify_data_cli_json_keys(robot, tmp_path, capsys):
-    """identify --data --test-data --json reports every model per set and the parameters."""
+    """Identify --data --test-data --json reports every model per set and the parameters."""
     from pusupu.trajectory import validation_trajectory
 
     _log(robot, tmp_path / "tr.csv")

@@ -172,8 +172,8 @@ def _values(path: Path, table, cols: dict, names: tuple[str, ...]) -> np.ndarray
             try:
                 v = np.asarray(raw, dtype=float)
             except (TypeError, ValueError):
-                bad = next(r for r, x in enumerate(raw) if not _is_number(x))
-                raise MeasuredDataError(path, f"{raw[bad]!r} is not a number", bad + 1,
+                r0 = next(r for r, x in enumerate(raw) if not _is_number(x))
+                raise MeasuredDataError(path, f"{raw[r0]!r} is not a number", r0 + 1,
                                         text) from None
         else:
             v = np.empty(len(table))

@@ -41,8 +41,8 @@ from ..force_models import fit_default_models
 from ..identification import AffineModel, BranchForceModels
 from ..identification.exceptions import IdentificationWarning
 from ..identification.lpv import LPVFuzzyModel
-from ..identification.physics import PhysicsModel
 from ..measured_data import MeasuredData, load_measured_data
+from ..physics_regressor import PhysicsModel
 from ..robot import Robot
 
 #: The models of the study, in table order.

@@ -1,4 +1,4 @@
-r"""The physics regressor: Kane's generalised forces are linear in the dynamic parameters.
+r"""The robot's physics regressor: Kane's generalised forces are linear in the parameters.
 
 Kane's equation (31) reads :math:`J_H^T F = Q(q, \dot q, \ddot q; \theta)` with Q linear in
 every mass, inertia and friction coefficient :math:`\theta` (gravity multiplies the masses; no
@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..dynamics.kane import KaneModel
-from ..robot import Robot
-from .exceptions import IdentificationError
+from .dynamics.kane import KaneModel
+from .identification.exceptions import IdentificationError
+from .robot import Robot
 
 #: The dynamic parameters, in column order, with their units.
 PARAMETER_UNITS = {
