@@ -19,6 +19,7 @@ RANKS = {
     "dynamics": 2, "identification": 2,
     "force_data": 3, "force_models": 3, "actuators": 3, "controllers": 3, "workspace": 3,
     "peers": 3, "measured_data": 3, "physics_regressor": 3, "sensor_log": 3,
+    "excitation": 3,
     "simulation": 4,
     "studies": 5, "sweep": 5, "visualization": 5,
     "report": 6, "bench": 6,

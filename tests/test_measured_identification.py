@@ -188,3 +188,26 @@ def test_identify_data_cli_json_keys(robot, tmp_path, capsys):
     assert set(d["rmse_N"]["physics"]) == {"train", "test"}
     assert d["physics"]["parameters"]["platform_mass"]["std_error"] >= 0
     assert d["mean_rmse_N"]["physics"]["test"] < GOAL_RMSE_N
+
+
+def test_excitation_phases_are_the_search_winner_and_beat_the_reference(robot):
+    """The stored phases are the seeded search's winner; its cond beats the reference's."""
+    from pusupu.excitation import optimise_excitation, regressor_condition
+    from pusupu.trajectory import EXCITATION_PHASES, excitation_spec, reference_spec
+
+    found = optimise_excitation(robot)
+    np.testing.assert_allclose(found.spec.phases, EXCITATION_PHASES, rtol=0, atol=1e-12)
+    assert regressor_condition(robot, excitation_spec(robot)) == pytest.approx(
+        found.condition_number)
+    assert found.condition_number < 0.8 * regressor_condition(robot, reference_spec(robot, 10.0))
+
+
+def test_excitation_is_a_builtin_trajectory_inside_the_reference_box(robot):
+    """'excitation' samples at rest at both ends and inside the reference's sweep."""
+    from pusupu.trajectory import desired_trajectory, reference_spec
+
+    tr = desired_trajectory(robot, "excitation")
+    box = np.asarray(reference_spec(robot).amplitudes)
+    assert np.all(np.abs(tr.pose - np.asarray(robot.home_pose)) <= box * (1 + 1e-12))
+    np.testing.assert_allclose(tr.vel[0], 0.0, atol=1e-12)
+    assert tr.t[-1] < 10.0

@@ -19,7 +19,7 @@ ALL_POSITION_CONTROLLERS = ("position", "internal-force")
 
 #: Desired trajectories of a closed-loop run (a TOML or CSV file of the user's is accepted too:
 #: :data:`TRAJECTORY_FILE_PATTERN`).
-TRAJECTORIES = ("reference", "validation", "hold")
+TRAJECTORIES = ("reference", "validation", "hold", "excitation")
 
 #: A trajectory file's name (``pusupu.trajectory_file``): timed poses or waypoints.
 TRAJECTORY_FILE_PATTERN = r".+\.(toml|csv|TOML|CSV)"

@@ -14,6 +14,7 @@ training ranges), and all derivatives are analytic. The start pose is
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -192,6 +193,77 @@ def hold_spec(robot: Robot, duration: float = 7.0) -> TrajectorySpec:
                           amplitudes=(0.0,) * 5, cycles=(1,) * 5, phases=(0.0,) * 5)
 
 
+@dataclass(frozen=True)
+class FourierSpec:
+    r"""A rest-to-rest finite Fourier series per coordinate (an identification excitation).
+
+    :math:`q_j(t) = c_j + \sum_l A_{jl} \sin(l\,\theta(t) + \varphi_{jl})` with
+    :math:`\theta = 2\pi k\,\sigma(t)/T` and :math:`\sigma` the quintic time warp of
+    :class:`TrajectorySpec` (rest at both ends). ``A`` and ``phases`` have shape (5, L).
+
+    Attributes:
+        name: Short label.
+        duration: Length T [s].
+        centre: Centre pose (5,) [m, rad].
+        amplitudes: A_jl per coordinate and harmonic [m, rad].
+        phases: phi_jl [rad].
+        base_cycles: Cycles k of the first harmonic over the trajectory.
+    """
+
+    name: str
+    duration: float
+    centre: tuple[float, ...]
+    amplitudes: tuple[tuple[float, ...], ...]
+    phases: tuple[tuple[float, ...], ...]
+    base_cycles: int
+
+    def evaluate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose, velocity and acceleration at times ``t`` [s], each of shape (len(t), 5)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        T = self.duration
+        tau = np.clip(t / T, 0.0, 1.0)[:, None, None]
+        inside = ((t > 0) & (t < T))[:, None, None]
+        sig = T * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+        sigd = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) * inside
+        sigdd = (60 * tau - 180 * tau**2 + 120 * tau**3) / T * inside
+        A = np.asarray(self.amplitudes, dtype=float)
+        ph = np.asarray(self.phases, dtype=float)
+        w = 2 * np.pi * self.base_cycles / T * np.arange(1, A.shape[1] + 1)  # (L,)
+        arg = w * sig + ph
+        pose = np.asarray(self.centre) + (A * np.sin(arg)).sum(axis=2)
+        vel = (A * np.cos(arg) * w * sigd).sum(axis=2)
+        acc = (A * (np.cos(arg) * w * sigdd - np.sin(arg) * (w * sigd) ** 2)).sum(axis=2)
+        return pose, vel, acc
+
+
+#: Harmonics of the built-in excitation and cycles of its first harmonic over 10 s.
+EXCITATION_HARMONICS = 3
+EXCITATION_BASE_CYCLES = 6
+#: Phases of the built-in excitation (5, 3) [rad]: the lowest physics-regressor condition number
+#: of a seeded random search (``pusupu.excitation.optimise_excitation``, which re-derives them).
+EXCITATION_PHASES = (
+    (1.7999503171930977, 2.564673546650259, 2.6307474180133035),
+    (3.5605216935253856, 2.4720250146535907, 1.7972911831449168),
+    (2.217173385122657, 2.7122546065392252, 6.256526047462331),
+    (3.18835292879246, 3.539700665688324, 4.268738275328358),
+    (2.218877385607834, 4.455281792704978, 2.265281047372943))
+
+
+def excitation_spec(robot: Robot, duration: float = 10.0,
+                    phases: tuple[tuple[float, ...], ...] = EXCITATION_PHASES) -> FourierSpec:
+    """The identification excitation: three harmonics per coordinate in the reference's box.
+
+    Each harmonic has a third of the reference's amplitude, so the pose stays inside the
+    reference's sweep (the T–S training ranges); 6, 12 and 18 cycles over 10 s (0.6-1.8 Hz).
+    """
+    ref = np.asarray(reference_spec(robot).amplitudes, dtype=float)
+    A = tuple(tuple(float(a / EXCITATION_HARMONICS) for _ in range(EXCITATION_HARMONICS))
+              for a in ref)
+    return FourierSpec(name="excitation", duration=duration, centre=tuple(robot.home_pose),
+                       amplitudes=A, phases=tuple(tuple(float(x) for x in r) for r in phases),
+                       base_cycles=EXCITATION_BASE_CYCLES)
+
+
 _SCALE = Option("scale", float, minimum=0.0, strict=True)
 
 
@@ -250,8 +322,9 @@ def scale_trajectory(spec: Any, robot: Robot, speed: float = 1.0,
 
 
 #: The spec of each desired trajectory of :data:`pusupu.options.TRAJECTORIES`, by name.
-TRAJECTORY_SPECS = {"reference": reference_spec, "validation": validation_spec,
-                    "hold": hold_spec}
+TRAJECTORY_SPECS: dict[str, Callable[..., Any]] = {
+    "reference": reference_spec, "validation": validation_spec, "hold": hold_spec,
+    "excitation": excitation_spec}
 
 
 def desired_trajectory(robot: Robot, name: str, n_samples: int = 1400,

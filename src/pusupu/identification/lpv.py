@@ -27,7 +27,7 @@ from .exceptions import IdentificationError
 from .validation import as_matrix
 
 #: Ridge weight of the LPV fit, relative to the mean diagonal of the Gram matrix [-].
-LPV_RIDGE = 1e-10
+LPV_RIDGE = 1e-7
 _PAIRS = tuple(itertools.combinations_with_replacement(range(5), 2))
 
 
