@@ -31,6 +31,8 @@ from pusupu.trajectory import reference_trajectory
 GOAL_RMSE_N = 0.05
 #: The issue's goal for the platform mass from a 10 s log at the default noise [-].
 GOAL_MASS_RTOL = 0.01
+#: Tracking tolerance of RLS with a 2.5 s memory at the default noise [-] (measured 0.6 %).
+RLS_MASS_RTOL = 0.015
 #: Acceleration error of the default Savitzky–Golay filter on the reference path, relative to
 #: the largest acceleration [-] (measured 0.8 %: the smoother's gain at beta's frequency).
 SG_ACC_RTOL = 1.5e-2
@@ -211,3 +213,25 @@ def test_excitation_is_a_builtin_trajectory_inside_the_reference_box(robot):
     assert np.all(np.abs(tr.pose - np.asarray(robot.home_pose)) <= box * (1 + 1e-12))
     np.testing.assert_allclose(tr.vel[0], 0.0, atol=1e-12)
     assert tr.t[-1] < 10.0
+
+
+def test_rls_with_forgetting_tracks_a_plant_whose_platform_gets_heavier(robot, tmp_path):
+    """Two 10 s logs, then a 10 % heavier platform: RLS (mu 0.998) ends each within 1.5 %."""
+    from pusupu.physics_regressor import track_parameters
+
+    m0 = robot.params.inertia.platform_mass
+    parts = []
+    for tool, seed in ((0.0, 0), (0.1 * m0, 1)):
+        res = simulate(robot, SimulationSettings(duration=10.0, tool_mass=tool,
+                                                 friction_viscous=200.0, friction_coulomb=5.0))
+        write_log(tmp_path / f"d{seed}.csv", measure(robot, res.t, res.sliders, res.currents,
+                                                     res.forces_actual,
+                                                     SensorModels(seed=seed)))
+        parts.append(load_measured_data(tmp_path / f"d{seed}.csv", robot))
+    track = track_parameters(robot, *(np.concatenate([getattr(p, k) for p in parts])
+                                      for k in ("poses", "vel", "acc", "forces")),
+                             forgetting=0.998)
+    i = track.names.index("platform_mass")
+    n = parts[0].t.size
+    assert track.theta[n - 1, i] == pytest.approx(m0, rel=RLS_MASS_RTOL)
+    assert track.theta[-1, i] == pytest.approx(1.1 * m0, rel=RLS_MASS_RTOL)

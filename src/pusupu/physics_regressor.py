@@ -294,3 +294,83 @@ class PhysicsModel:
                                                       strict=True) if k],
                 "condition_number": self.condition_number, "samples": self.n_samples,
                 "row_weights": self.row_weights.tolist()}
+
+
+@dataclass(frozen=True)
+class ParameterTrack:
+    r"""Recursive least squares with a forgetting factor on the physics regressor.
+
+    Attributes:
+        t: Sample times (N,) [s] (or sample indices when the data had none).
+        names: The tracked parameters.
+        theta: Their estimates after each sample (N, k).
+        forgetting: The forgetting factor :math:`\mu` (memory about 1 / (1 - mu) samples).
+    """
+
+    t: np.ndarray = field(repr=False)
+    names: tuple[str, ...]
+    theta: np.ndarray = field(repr=False)
+    forgetting: float
+
+    def final(self) -> dict[str, float]:
+        """The last estimate of each parameter."""
+        return {n: float(v) for n, v in zip(self.names, self.theta[-1], strict=True)}
+
+
+def track_parameters(robot: Robot, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray,
+                     forces: np.ndarray, forgetting: float = 0.995,
+                     fit: tuple[str, ...] = DEFAULT_FIT, t: np.ndarray | None = None,
+                     p0: float = 1e4) -> ParameterTrack:
+    r"""Track the parameters of a drifting plant by RLS with a forgetting factor.
+
+    Each sample contributes its five generalised-force rows at once:
+    :math:`K = P A^T (\mu I + A P A^T)^{-1}`, :math:`\theta \leftarrow \theta + K (b - A
+    \theta)`, :math:`P \leftarrow (P - K A P) / \mu`, started at the nominal values with
+    :math:`P_0 = p_0 I` on columns scaled to unit RMS over the data (the scaling is the only
+    non-causal step; the paper's Eqs. (43)-(44) with :math:`\mu = 1`). The parameters not in
+    ``fit`` stay at their nominal values.
+
+    Args:
+        robot: The model robot.
+        pose: Poses (N, 5) [m, rad].
+        vel: Task rates (N, 5) [m/s, rad/s].
+        acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+        forces: Slider forces (N, 6) [N].
+        forgetting: mu in (0, 1].
+        fit: The tracked parameters.
+        t: Sample times (N,) [s], for the result only.
+        p0: Initial covariance scale [-] (on unit-RMS columns).
+
+    Raises:
+        IdentificationError: mu outside (0, 1] or an unknown parameter.
+    """
+    if not 0.0 < forgetting <= 1.0:
+        raise IdentificationError(f"RLS forgetting factor must be in (0, 1], got {forgetting}")
+    if unknown := set(fit) - set(PARAMETER_NAMES):
+        raise IdentificationError(f"RLS: unknown parameters {sorted(unknown)}")
+    Y, G = kane_regressor(robot, pose, vel, acc)
+    b = np.einsum("nij,nj->ni", G, np.asarray(forces, dtype=float))
+    nominal = nominal_parameters(robot)
+    idx = np.array([PARAMETER_NAMES.index(n) for n in fit])
+    fixed = np.setdiff1d(np.arange(len(PARAMETER_NAMES)), idx)
+    b = b - Y[:, :, fixed] @ nominal[fixed]
+    A = Y[:, :, idx]
+    scale = np.sqrt(np.mean(A ** 2, axis=(0, 1)))
+    scale = np.where(scale > 0, scale, 1.0)
+    A = A / scale
+    rows = np.sqrt(np.mean(b ** 2, axis=0))  # each generalised force on a unit scale
+    rows = np.where(rows > 0, rows, 1.0)
+    A, b = A / rows[:, None], b / rows
+    th = nominal[idx] * scale
+    P = p0 * np.eye(idx.size)
+    out = np.empty((A.shape[0], idx.size))
+    eye5 = np.eye(5)
+    for k in range(A.shape[0]):
+        a = A[k]
+        PA = P @ a.T
+        K = PA @ np.linalg.inv(forgetting * eye5 + a @ PA)
+        th = th + K @ (b[k] - a @ th)
+        P = (P - K @ PA.T) / forgetting
+        out[k] = th / scale
+    return ParameterTrack(t=np.arange(A.shape[0], dtype=float) if t is None else np.asarray(t),
+                          names=tuple(fit), theta=out, forgetting=forgetting)
