@@ -118,6 +118,10 @@ WORKERS = Option("workers", int, None, help="worker processes of a local Dask cl
 #: Fuzzy sets per input: at least 2 for a grid; past 50 no cell of 1400 training samples
 #: would hold more than one sample per input.
 PARTITION = Option("partitions", int, help="fuzzy sets per input", minimum=2, maximum=50)
+FILTER_WINDOW = Option("filter_window", int, 31, help="Savitzky-Golay window", minimum=5,
+                       maximum=100_001)
+FILTER_ORDER = Option("filter_order", int, 3, help="Savitzky-Golay order", minimum=2,
+                      maximum=10)
 BENCH = Option("only", str, help="benchmark module", choices=BENCH_MODULES)
 
 
@@ -328,6 +332,7 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     _delay_options(p, 0.0)
     _setting(p, "smith")
     _setting(p, "delay_preview")
+    _setting(p, "record_dt")
     p.add_argument("--log", default=None, metavar="FILE.csv",
                    help="also write a measured log of the run (quantised encoders, noisy "
                         "currents, load cells with bias and noise; seeded by --seed) for "
@@ -543,6 +548,11 @@ def _identify_args(p: argparse.ArgumentParser) -> None:
                         "fits the physics, LPV T-S, T-S and affine models on it")
     p.add_argument("--test-data", action="append", default=[], metavar="FILE",
                    help="a measured log held out for scoring (repeatable; with --data)")
+    p.add_argument("--filter-window", type=argtype(FILTER_WINDOW), default=31,
+                   help="Savitzky-Golay window of the logs' rates and accelerations [samples, "
+                        "odd] (default 31: 10.5 Hz at 200 Hz)")
+    p.add_argument("--filter-order", type=argtype(FILTER_ORDER), default=3,
+                   help="its polynomial order (default 3; 5 for fast excitations)")
     _out(p, "folder for the models and the Fig. 9 PNG")
     _json_flag(p)
 
@@ -572,7 +582,9 @@ def _identify(args: argparse.Namespace) -> int:
 
         folder = _staged(args, "identify", [])
         with folder or contextlib.nullcontext():
-            study_d = identify_from_data(robot, args.data, args.test_data, parts)
+            study_d = identify_from_data(robot, args.data, args.test_data, parts,
+                                         window=args.filter_window,
+                                         order=args.filter_order)
             return _present(args, study_d, folder, fingerprint=robot_fingerprint(robot))
     folder = _staged(args, "identify", ["ts_models.npz", *IDENTIFICATION_FIGURES])
     with folder or contextlib.nullcontext():

@@ -41,7 +41,7 @@ from ..force_models import fit_default_models
 from ..identification import AffineModel, BranchForceModels
 from ..identification.exceptions import IdentificationWarning
 from ..identification.lpv import LPVFuzzyModel
-from ..measured_data import MeasuredData, load_measured_data
+from ..measured_data import SG_ORDER, SG_WINDOW, MeasuredData, load_measured_data
 from ..physics_regressor import PhysicsModel
 from ..robot import Robot
 
@@ -429,18 +429,22 @@ class DataIdentificationStudy:
         return "\n".join(rows)
 
 
-def _as_part(item: object, robot: Robot) -> TrainingData:
+def _as_part(item: object, robot: Robot, window: int, order: int
+             ) -> tuple[TrainingData, dict]:
+    """The log as training data, and its description (file, source, filter)."""
     if isinstance(item, TrainingData):
-        return item
+        return item, {"name": item.name, "samples": item.n_samples}
     if isinstance(item, MeasuredData):
-        return item.as_training_data()
-    return load_measured_data(item, robot).as_training_data()  # type: ignore[arg-type]
+        return item.as_training_data(), item.describe()
+    data = load_measured_data(item, robot, window, order)  # type: ignore[arg-type]
+    return data.as_training_data(), {"file": str(item), **data.describe()}
 
 
 def identify_from_data(robot: Robot, train: Sequence[object], test: Sequence[object] = (),
                        partitions: Sequence[int] | None = None,
                        lpv_partitions: int | tuple[int, ...] = 2,
                        physics_parameters: Sequence[str] | None = None,
+                       window: int = SG_WINDOW, order: int = SG_ORDER
                        ) -> DataIdentificationStudy:
     """Fit the physics, LPV T–S, T–S and affine models on logs; score them on held-out logs.
 
@@ -453,7 +457,9 @@ def identify_from_data(robot: Robot, train: Sequence[object], test: Sequence[obj
         partitions: Fuzzy sets per input of the pose-only T–S models (None: the default).
         lpv_partitions: Fuzzy sets per pose input of the LPV T–S model.
         physics_parameters: Parameters the physics regressor fits (None:
-            :data:`~pusupu.identification.physics.DEFAULT_FIT`).
+            :data:`~pusupu.physics_regressor.DEFAULT_FIT`).
+        window: Savitzky–Golay window [samples] of the logs read from files.
+        order: Its polynomial order.
 
     Returns:
         The study (errors of the projected forces; the internal part apart).
@@ -467,14 +473,13 @@ def identify_from_data(robot: Robot, train: Sequence[object], test: Sequence[obj
     sets = {}
     logs = []
     for role, items in (("train", train), ("test", test)):
-        parts = [_as_part(x, robot) for x in items]
+        read = [_as_part(x, robot, window, order) for x in items]
+        parts = [p for p, _ in read]
         names = [p.name for p in parts]
         if len(set(names)) != len(names):
             raise InputError(f"{role} logs: two logs are called the same ({names}); rename")
         sets[role] = DataSet(role, tuple(parts))
-        for x, p in zip(items, parts, strict=True):
-            logs.append({"role": role, **(x.describe() if isinstance(x, MeasuredData)
-                                           else {"name": p.name, "samples": p.n_samples})})
+        logs += [{"role": role, **info} for _, info in read]
     kane = KaneModel(robot)
     tr = sets["train"]
     kin_tr = kane.inverse_dynamics(tr.poses, tr.vel, tr.acc)
