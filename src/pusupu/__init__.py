@@ -36,7 +36,11 @@ _API = {
     # identification
     "TSFuzzyModel": "identification", "BranchForceModels": "identification",
     "training_data": "force_data", "identification_sets": "force_data",
-    "fit_default_models": "force_models",
+    "fit_default_models": "force_models", "LPVFuzzyModel": "identification",
+    "PhysicsModel": "physics_regressor", "track_parameters": "physics_regressor",
+    "MeasuredData": "measured_data", "MeasuredDataError": "measured_data",
+    "load_measured_data": "measured_data", "SensorModels": "sensor_log",
+    "identify_from_data": "studies.identification",
     # closed loop
     "SimulationSettings": "simulation", "SimulationResult": "simulation",
     "simulate": "simulation", "build_scenario": "simulation", "Scenario": "simulation",
@@ -65,7 +69,11 @@ __all__ = [
     "InputError",
     "InverseDynamicsResult",
     "KaneModel",
+    "LPVFuzzyModel",
+    "MeasuredData",
+    "MeasuredDataError",
     "ParameterError",
+    "PhysicsModel",
     "PinocchioModel",
     "PlatformWrench",
     "PusupuError",
@@ -73,6 +81,7 @@ __all__ = [
     "RobotParams",
     "RunMetrics",
     "Scenario",
+    "SensorModels",
     "SimulationResult",
     "SimulationSettings",
     "SliderFriction",
@@ -91,7 +100,9 @@ __all__ = [
     "error_parts",
     "fit_default_models",
     "identification_sets",
+    "identify_from_data",
     "literal_paper_params",
+    "load_measured_data",
     "load_params",
     "load_robot",
     "load_trajectory",
@@ -102,6 +113,7 @@ __all__ = [
     "run_metrics",
     "save_trajectory",
     "simulate",
+    "track_parameters",
     "training_data",
     "validation_trajectory",
     "workspace_map",
@@ -147,9 +159,12 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
     )
     from .force_data import identification_sets, training_data
     from .force_models import fit_default_models
-    from .identification import BranchForceModels, TSFuzzyModel
+    from .identification import BranchForceModels, LPVFuzzyModel, TSFuzzyModel
+    from .measured_data import MeasuredData, MeasuredDataError, load_measured_data
     from .params import RobotParams, load_params
+    from .physics_regressor import PhysicsModel, track_parameters
     from .robot import Robot, load_robot
+    from .sensor_log import SensorModels
     from .simulation import (
         Comparison,
         RunMetrics,
@@ -163,6 +178,7 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
         run_metrics,
         simulate,
     )
+    from .studies.identification import identify_from_data
     from .trajectory import (
         Trajectory,
         TrajectorySpec,

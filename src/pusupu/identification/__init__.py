@@ -16,6 +16,7 @@ from .exceptions import (
     UncoveredInputWarning,
     UnderdeterminedWarning,
 )
+from .lpv import LPVFuzzyModel
 from .membership import triangular_memberships
 from .metrics import FitMetrics
 from .presets import (
@@ -41,6 +42,7 @@ __all__ = [
     "FitMetrics",
     "IdentificationError",
     "IdentificationWarning",
+    "LPVFuzzyModel",
     "RuleBase",
     "TSFuzzyModel",
     "UncoveredInputWarning",
