@@ -26,6 +26,7 @@ from hypothesis import strategies as st
 
 from pusupu.errors import DivergenceError, ParameterError, PusupuError, SettingError
 from pusupu.io import dumps, loads
+from pusupu.options import ALL_POSITION_CONTROLLERS
 from pusupu.params import default_parameter_file, load_params, params_from_dict
 from pusupu.robot import Robot
 from pusupu.schema import SETTINGS
@@ -216,21 +217,31 @@ def test_settings_work_or_name_the_field(kwargs):
 
 @st.composite
 def short_settings(draw) -> SimulationSettings:
-    """Valid settings of a short run (10-50 ms), every option drawn inside its domain."""
+    """Valid settings of a short run (10-50 ms), every option drawn inside its domain.
+
+    The all-position controllers have no branch-6 force command: its options stay off there.
+    """
     dt = draw(st.sampled_from([5e-4, 1e-3, 2e-3]))
-    delay = draw(st.sampled_from([0.0, 0.0, 0.004, 0.02]))
+    controller = draw(st.sampled_from(SETTINGS["controller"].choices))
+    hybrid = controller not in ALL_POSITION_CONTROLLERS
+    delay = draw(st.sampled_from([0.0, 0.0, 0.004, 0.02])) if hybrid else 0.0
     return SimulationSettings(
-        controller=draw(st.sampled_from(SETTINGS["controller"].choices)), dt=dt,
+        controller=controller, dt=dt,
         trajectory=draw(st.sampled_from(SETTINGS["trajectory"].choices)),
         duration=draw(st.floats(0.01, 0.05)), record_dt=dt * draw(st.integers(1, 5)),
         force_entry=draw(st.sampled_from(SETTINGS["force_entry"].choices)), delay=delay,
         delay_initial=draw(st.sampled_from(SETTINGS["delay_initial"].choices)),
-        smith=delay > 0 and draw(st.booleans()), delay_preview=draw(st.booleans()),
+        smith=delay > 0 and draw(st.booleans()), delay_preview=hybrid and draw(st.booleans()),
         smith_delay_ratio=draw(st.floats(0.5, 1.5)), smith_gain_ratio=draw(st.floats(0.5, 1.5)),
         force_noise=draw(st.sampled_from([0.0, 2.0])), seed=draw(st.integers(0, 2**32)),
-        excitation6=draw(st.none() | st.tuples(st.floats(0, 0.05), st.floats(-50, 50))),
-        speed_feedforward=draw(st.booleans()), inertia_feedforward=draw(st.booleans()),
-        max_force_n=draw(st.sampled_from([2e4, 150.0])))
+        excitation6=draw(st.none() | st.tuples(st.floats(0, 0.05), st.floats(-50, 50)))
+        if hybrid else None,
+        speed_feedforward=draw(st.booleans()),
+        inertia_feedforward=hybrid and draw(st.booleans()),
+        max_force_n=draw(st.sampled_from([2e4, 150.0])), saturation=draw(st.booleans()),
+        compliance=draw(st.booleans()),
+        assembly_error=draw(st.none() | st.tuples(st.sampled_from([1e-5, 1e-4]),
+                                                  st.integers(0, 3))))
 
 
 @SIMULATION

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import tokenize
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -123,7 +124,9 @@ class SimulationResult:
                 if missing:
                     raise InputError(f"{p}: missing field(s) {missing}")
                 arrays = {k: np.array(z[k]) for k in _ARRAY_FIELDS}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        # A damaged .npy header makes numpy's literal parser raise SyntaxError or TokenError.
+        except (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError,
+                zipfile.BadZipFile) as exc:
             if isinstance(exc, InputError):
                 raise
             raise InputError(f"{p}: cannot read simulation result ({exc})") from exc
