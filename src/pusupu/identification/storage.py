@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import tokenize
 import zipfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -88,7 +89,8 @@ def load_models(path: str | os.PathLike) -> tuple[RuleBase, np.ndarray, dict]:
             raise IdentificationError(f"{p}: holds one array, not a pusupu T-S model file")
         with f:
             arrays = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError,
+            zipfile.BadZipFile) as exc:  # numpy's header parser raises the middle two
         if isinstance(exc, IdentificationError):
             raise
         raise IdentificationError(f"{p}: cannot read the T-S model file ({exc})") from exc

@@ -25,6 +25,7 @@ replaced an older one's files).
 
 from __future__ import annotations
 
+import tokenize
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -219,7 +220,8 @@ def load_result(path: str | Path, robot: Robot, check_robot: bool = True,
         check_run_manifest(p)
     try:
         npz = np.load(p, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, EOFError, SyntaxError, tokenize.TokenError,
+            zipfile.BadZipFile) as exc:  # numpy's header parser raises the middle two
         raise ResultFileError(f"not a readable .npz archive ({exc})", p) from exc
     if not isinstance(npz, np.lib.npyio.NpzFile):
         raise ResultFileError("holds a single array, not an .npz archive of named arrays", p)
@@ -229,7 +231,8 @@ def load_result(path: str | Path, robot: Robot, check_robot: bool = True,
         def get(key: str) -> np.ndarray:
             try:
                 return npz[key]
-            except (ValueError, OSError, zipfile.BadZipFile) as exc:
+            except (ValueError, OSError, SyntaxError, tokenize.TokenError,
+                    zipfile.BadZipFile) as exc:
                 raise ResultFileError(f"cannot be read ({exc})", p, key) from exc
 
         if "t" not in keys:
