@@ -136,10 +136,12 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
             # A shell's `cmd &` without job control starts cmd with SIGINT ignored, and Python
             # keeps it so: Ctrl-C would do nothing, SIGTERM still ends the server.
             ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
-            print(f"SIGINT is ignored here (started in the background): `kill {os.getpid()}` "
-                  "stops the server." if ignored else "Ctrl-C stops the server.", file=stream,
-                  flush=True)
+            # The stop request is awaited from the line that announces it on: a signal sent
+            # as soon as the line is read must end the server as asked (exit 0), not 130.
             with contextlib.suppress(KeyboardInterrupt):
+                print(f"SIGINT is ignored here (started in the background): `kill "
+                      f"{os.getpid()}` stops the server." if ignored else
+                      "Ctrl-C stops the server.", file=stream, flush=True)
                 while True:
                     time.sleep(0.5)
     except BaseException:
