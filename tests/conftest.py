@@ -8,7 +8,7 @@ import warnings
 import pytest
 
 from pusupu import load_robot, reference_trajectory, validation_trajectory
-from pusupu.trajectory import random_states as _random_states
+from pusupu.description.trajectory import random_states as _random_states
 
 
 @pytest.fixture(scope="session")

@@ -10,8 +10,8 @@ from pusupu.actuators import (
     screw_force,
     zoh_block,
 )
+from pusupu.description.params import load_params
 from pusupu.errors import InputError, PusupuError
-from pusupu.params import load_params
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor

@@ -10,15 +10,15 @@ import numpy as np
 import pytest
 from conftest import random_states
 
-from pusupu.assembly import AssemblyErrors, parse_assembly_error
+from pusupu.description.assembly import AssemblyErrors, parse_assembly_error
+from pusupu.description.params import default_parameter_file, load_params
+from pusupu.description.robot import Robot
+from pusupu.description.urdf import closures_text, robot_fingerprint, urdf_text
 from pusupu.dynamics import KaneModel, PinocchioModel
 from pusupu.dynamics.kane import ENGINES
 from pusupu.errors import AssemblyError, ParameterError, SettingError
-from pusupu.params import default_parameter_file, load_params
 from pusupu.peers.mujoco import MujocoPlant
-from pusupu.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
-from pusupu.urdf import closures_text, robot_fingerprint, urdf_text
 
 #: The issue's error size: +-0.3 mm on every component [m].
 SIZE = 3e-4

@@ -23,11 +23,11 @@ import dataclasses
 import numpy as np
 import pytest
 
+from pusupu.description.robot import Robot
 from pusupu.errors import CoreUnavailableError, DivergenceError
 from pusupu.force_data import training_data
 from pusupu.identification import TSFuzzyModel
 from pusupu.identification.rule_base import DENSE_LOOKUP_MAX, RuleBase
-from pusupu.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.engines import core, python
 

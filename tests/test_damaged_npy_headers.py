@@ -32,7 +32,7 @@ def test_simulation_result(tmp_path):
 
 def test_viewer_result_file(tmp_path):
     """The viewer's result reader names the file."""
-    from pusupu.robot import load_robot
+    from pusupu.description.robot import load_robot
     from pusupu.visualization.result_file import load_result
 
     path = _bad_npz(tmp_path / "r.npz", "t.npy")

@@ -12,11 +12,11 @@ import pusupu.simulation.scenario as scenario
 import pusupu.validation as validation
 from pusupu.bench.run import run_all
 from pusupu.cli import main
+from pusupu.description.trajectory import desired_trajectory
 from pusupu.errors import DivergenceError, InputError, SettingError
 from pusupu.io import dumps, loads
 from pusupu.simulation import SimulationSettings, build_scenario, compare, run_metrics, simulate
 from pusupu.studies.smith import ModelCheck, SmithStudy, robustness
-from pusupu.trajectory import desired_trajectory
 
 
 @pytest.fixture(scope="module")

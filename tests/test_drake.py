@@ -16,9 +16,9 @@ from pydrake.math import RigidTransform  # noqa: E402
 from pydrake.multibody.parsing import Parser  # noqa: E402
 from pydrake.multibody.plant import MultibodyPlant  # noqa: E402
 
+from pusupu.description.robot import TREE_JOINTS  # noqa: E402
+from pusupu.description.urdf import URDF_NAME, repo_urdf_dir  # noqa: E402
 from pusupu.dynamics import PinocchioModel  # noqa: E402
-from pusupu.robot import TREE_JOINTS  # noqa: E402
-from pusupu.urdf import URDF_NAME, repo_urdf_dir  # noqa: E402
 
 #: Mass matrix [kg, kg m, kg m^2] and bias forces [N, N m] against Pinocchio's tree.
 TREE_TOL = 1e-8

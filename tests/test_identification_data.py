@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
+from pusupu.description.trajectory import box_states, random_trajectory_specs, reference_spec
 from pusupu.dynamics import KaneModel, PinocchioModel
 from pusupu.errors import InputError
 from pusupu.force_data import (
@@ -30,7 +31,6 @@ from pusupu.identification import (
 )
 from pusupu.simulation import SimulationSettings, simulate
 from pusupu.studies.identification import identification_study, partition_search
-from pusupu.trajectory import box_states, random_trajectory_specs, reference_spec
 
 #: Largest condition number accepted for the standardised training poses [-] (measured 1.56;
 #: a design that leaves one direction nearly unexcited has 1e2 and more).

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from conftest import random_states
 
+from pusupu.description.robot import Robot
 from pusupu.dynamics import INTERNAL_SIGN_REFERENCE, PlatformWrench
 from pusupu.dynamics.kane import ENGINES, KaneModel
 from pusupu.errors import InputError, WorkspaceError
-from pusupu.robot import Robot
 
 REL_TOL = 1e-10
 

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from conftest import random_states
 
+from pusupu.description.robot import Robot
 from pusupu.dynamics import KaneModel, PlatformWrench
 from pusupu.errors import CoreUnavailableError, InputError, WorkspaceError
-from pusupu.robot import Robot
 
 #: Relative agreement of each result array (relative to its largest |value|).
 REL_TOL = 1e-12

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import random_states
 
+from pusupu.description.robot import Robot
 from pusupu.dynamics import KaneModel, PinocchioModel, PlatformWrench
 from pusupu.dynamics.kane import ENGINES
-from pusupu.robot import Robot
 
 #: Agreement of u* relative to max |u*| (the issue's bound).
 AGREE_TOL = 1e-9

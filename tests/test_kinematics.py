@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from conftest import random_states
 
+from pusupu.description.kinematics import euler_rate_matrix, rotation
+from pusupu.description.robot import Robot
 from pusupu.errors import ConvergenceError, InputError, WorkspaceError
-from pusupu.kinematics import euler_rate_matrix, rotation
-from pusupu.robot import Robot
 
 FK_TOL = 1e-10  # [m, rad]
 FD_STEP = 1e-6
@@ -171,7 +171,7 @@ def test_fk_inconsistent_sliders_raise(robot):
 
 def test_pose_from_middle_joints_inverts_the_branch(robot):
     """The middle branch's forward kinematics recovers the pose from its joint values."""
-    from pusupu.kinematics import pose_from_middle_joints
+    from pusupu.description.kinematics import pose_from_middle_joints
 
     pose, _, _ = random_states(robot, 100, seed=6)
     q, _, _ = robot.tree_state(pose)
@@ -180,7 +180,7 @@ def test_pose_from_middle_joints_inverts_the_branch(robot):
 
 def test_middle_pose_scalar_path_equals_batch(robot):
     """The scalar middle_pose gives the batch pose_from_middle_joints at every sample."""
-    from pusupu.kinematics import middle_pose, pose_from_middle_joints
+    from pusupu.description.kinematics import middle_pose, pose_from_middle_joints
 
     rng = np.random.default_rng(7)
     pose = robot.home_pose + rng.uniform(-1, 1, (50, 5)) * np.array([0.05, 0.05, 0.05, 0.1, 0.1])

@@ -11,11 +11,10 @@ SRC = Path(pusupu.__file__).parent
 
 #: Rank of each top-level module or sub-package; a module may import only equal or lower ranks.
 RANKS = {
-    "errors": 0, "options": 0, "params": 0, "validation": 0, "linalg": 0, "compiled": 0,
-    "assembly": 0,
+    "errors": 0, "options": 0, "validation": 0, "linalg": 0, "compiled": 0,
     "schema": 0, "io": 0, "canvas": 0, "_version": 0,
-    "robot": 1, "kinematics": 1, "urdf": 1, "trajectory": 1, "trajectory_file": 1,
-    "wrench_file": 1,
+    # the robot description: parameters, assembly errors, geometry, kinematics, URDF, paths
+    "description": 1, "wrench_file": 1,
     "dynamics": 2, "identification": 2,
     "force_data": 3, "force_models": 3, "actuators": 3, "controllers": 3, "workspace": 3,
     "peers": 3,

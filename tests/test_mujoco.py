@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from conftest import random_states
 
+from pusupu.description.robot import TREE_JOINTS, Robot
+from pusupu.description.urdf import write_description
 from pusupu.dynamics import KaneModel, PlatformWrench
 from pusupu.errors import EngineMismatchError, InputError, ParameterError
 from pusupu.peers.mujoco import (  # MuJoCo is in the test extra: never skip these in CI
@@ -16,12 +18,10 @@ from pusupu.peers.mujoco import (  # MuJoCo is in the test extra: never skip the
     MujocoSettings,
     compare_bodies,
 )
-from pusupu.robot import TREE_JOINTS, Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.engines.python import ClosedLoop
 from pusupu.simulation.plants import MujocoLoopPlant, make_plant
 from pusupu.studies.cross_engine import CheckTolerances, loop_differences
-from pusupu.urdf import write_description
 
 #: Mass matrix [kg, kg m, kg m^2] and bias forces [N, N m] against Pinocchio's tree (measured
 #: 1.4e-14 and 2.3e-13).

@@ -11,10 +11,10 @@ import pytest
 
 from pusupu import io
 from pusupu.cli import main
+from pusupu.description.urdf import robot_fingerprint
 from pusupu.errors import OutputError
 from pusupu.io import OutputFolder, atomic_open, atomic_write_text, dumps, loads, read_manifest
 from pusupu.simulation import SimulationSettings, simulate
-from pusupu.urdf import robot_fingerprint
 from pusupu.visualization import StaleResultError, load_result
 
 #: Simulated time of the command-line runs here [s] (the outputs matter, not the dynamics).

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from pusupu.description.params import default_parameter_file, load_params
 from pusupu.errors import ParameterError
-from pusupu.params import default_parameter_file, load_params
 
 
 def _write_variant(tmp_path: Path, old: str, new: str) -> Path:

@@ -9,11 +9,11 @@ import pinocchio as pin
 import pytest
 from conftest import random_states
 
+from pusupu.description.robot import TREE_JOINTS, Robot
 from pusupu.dynamics import INTERNAL_SIGN_REFERENCE, PlatformWrench
 from pusupu.dynamics import pinocchio_model as pm_module
 from pusupu.dynamics.pinocchio_model import ConstraintSettings, PinocchioModel
 from pusupu.errors import InputError, ParameterError, WorkspaceError
-from pusupu.robot import TREE_JOINTS, Robot
 
 #: Closure residual of an exactly closed state [m, m/s, m/s^2].
 CLOSURE_TOL = 1e-12

@@ -24,17 +24,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from pusupu.description.params import default_parameter_file, load_params, params_from_dict
+from pusupu.description.robot import Robot
+from pusupu.description.trajectory import TrajectorySpec, desired_trajectory
 from pusupu.errors import DivergenceError, ParameterError, PusupuError, SettingError
 from pusupu.io import dumps, loads
 from pusupu.options import ALL_POSITION_CONTROLLERS
-from pusupu.params import default_parameter_file, load_params, params_from_dict
-from pusupu.robot import Robot
 from pusupu.schema import SETTINGS
 from pusupu.simulation import SimulationResult, SimulationSettings, run_metrics, simulate
 from pusupu.sweep import PointResult, PointStore, expand_points, load_spec, parse_spec
 from pusupu.sweep.spec import SpecError
 from pusupu.sweep.store import CorruptPointError
-from pusupu.trajectory import TrajectorySpec, desired_trajectory
 from pusupu.visualization import load_result
 
 if sys.version_info >= (3, 11):

@@ -20,12 +20,12 @@ import pytest
 from pusupu import KaneModel, PinocchioModel, SimulationSettings, simulate
 from pusupu.actuators import BankMatrices, ForceSensor, SensorSpec
 from pusupu.controllers import ForceController, ForceGains
+from pusupu.description.trajectory import TRAJECTORY_SPECS
 from pusupu.dynamics import SliderFriction
 from pusupu.errors import SettingError
 from pusupu.simulation import build_scenario
 from pusupu.simulation.engines import core, python
 from pusupu.simulation.scenario import Branch6, ForceLaw
-from pusupu.trajectory import TRAJECTORY_SPECS
 
 #: Relative tolerance of the exact first-order step response (a few ulp of 1).
 STEP_RTOL = 1e-14

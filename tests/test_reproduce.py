@@ -15,8 +15,8 @@ import pytest
 import pusupu.report.document as document
 import pusupu.studies.reproduction as reproduction
 from pusupu.cli import main
+from pusupu.description.urdf import robot_fingerprint
 from pusupu.io import loads, read_manifest, sha256
-from pusupu.urdf import robot_fingerprint
 
 SECTIONS = ("Summary", "1. Trajectory and theoretical forces", "2. T–S fuzzy identification",
             "3. Force/position hybrid control", "4. Delay and Smith predictor", "5. Animation",

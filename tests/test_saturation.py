@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pusupu.actuators import ActuatorBank, BankMatrices, BankState
-from pusupu.robot import Robot
+from pusupu.description.robot import Robot
 from pusupu.simulation import SimulationResult, SimulationSettings, internal_force, simulate
 
 #: Largest overshoot of a limit: the reference is bounded at the start velocity of the step,

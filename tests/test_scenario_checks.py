@@ -12,13 +12,13 @@ import pytest
 
 import pusupu.simulation.scenario as scenario_module
 import pusupu.validation as validation
+from pusupu.description.robot import Robot
+from pusupu.description.trajectory_file import desired_path
 from pusupu.dynamics import KaneModel, SliderFriction
 from pusupu.errors import DivergenceError, InputError, SettingError
-from pusupu.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario
 from pusupu.simulation.engines import python
 from pusupu.simulation.scenario import step_count
-from pusupu.trajectory_file import desired_path
 
 
 def test_one_step_is_a_run_when_every_step_is_recorded():

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from pusupu.controllers.servo import closed_loop_poles
+from pusupu.description.kinematics import middle_pose
+from pusupu.description.robot import Robot
 from pusupu.errors import DivergenceError, InputError
-from pusupu.kinematics import middle_pose
-from pusupu.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario
 
 DT = 1e-3  # [s], the default step

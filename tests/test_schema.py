@@ -60,7 +60,7 @@ def test_cli_options_are_the_declarations(command):
     """Each simulation option of a command has the declared default, choices and parser."""
     actions = _actions(command)
     # assembly_error is declared in metres; its command-line form is SIZE_MM[,SEED]
-    # (pusupu.assembly.parse_assembly_error, tested with the option in
+    # (pusupu.description.assembly.parse_assembly_error, tested with the option in
     # test_all_position_controllers.py).
     exposed = [n for n in SETTINGS if n in actions and n != "assembly_error"]
     assert {"dt", "duration", "trajectory", "force_entry", "speed_feedforward"} <= set(exposed)

@@ -15,7 +15,7 @@ from pusupu.controllers.servo import (
     stability_margin,
     step_map_spectral_radius,
 )
-from pusupu.params import load_params
+from pusupu.description.params import load_params
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor

@@ -15,8 +15,8 @@ from pusupu.controllers.servo import (
     simulate_single_axis,
     step_map_spectral_radius,
 )
+from pusupu.description.params import load_params
 from pusupu.errors import InputError, PusupuError
-from pusupu.params import load_params
 
 PARAMS = load_params()
 MOTOR = PARAMS.motor

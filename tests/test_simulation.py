@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from pusupu.description.robot import Robot
 from pusupu.errors import DivergenceError, InputError
-from pusupu.robot import Robot
 from pusupu.simulation import SimulationResult, SimulationSettings, run_metrics, simulate
 
 #: Relative change allowed when halving the step (the issue's bound).

@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 
 from pusupu.cli import main
+from pusupu.description.params import load_params
 from pusupu.errors import InputError
 from pusupu.identification import DEFAULT_PARTITIONS
 from pusupu.io import loads
-from pusupu.params import load_params
 from pusupu.sweep import (
     PointStore,
     SpecError,

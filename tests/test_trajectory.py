@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pusupu.description.trajectory import TrajectorySpec
 from pusupu.errors import InputError
-from pusupu.trajectory import TrajectorySpec
 
 
 def test_paper_sampling(reference):

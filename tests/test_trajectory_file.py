@@ -14,11 +14,7 @@ import pytest
 
 from pusupu import SimulationSettings, simulate
 from pusupu.cli import main
-from pusupu.errors import SettingError, TrajectoryFileError
-from pusupu.force_data import identification_sets, with_trajectories
-from pusupu.schema import SETTINGS
-from pusupu.sweep import expand_points, parse_spec
-from pusupu.trajectory_file import (
+from pusupu.description.trajectory_file import (
     CHECK_DT,
     FileTrajectory,
     file_trajectory_data,
@@ -27,6 +23,10 @@ from pusupu.trajectory_file import (
     read_trajectory,
     save_trajectory,
 )
+from pusupu.errors import SettingError, TrajectoryFileError
+from pusupu.force_data import identification_sets, with_trajectories
+from pusupu.schema import SETTINGS
+from pusupu.sweep import expand_points, parse_spec
 
 #: Agreement of an interpolated path with its own samples [m, rad] (spline round-off).
 PATH_ATOL = 1e-12

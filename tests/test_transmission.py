@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pusupu.actuators import Transmission, TransmissionSpec
-from pusupu.robot import Robot
+from pusupu.description.robot import Robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.engines.python import ClosedLoop
 

@@ -9,8 +9,14 @@ import pinocchio as pin
 import yourdfpy
 from conftest import random_states
 
-from pusupu.robot import TREE_JOINTS
-from pusupu.urdf import CLOSURES_NAME, URDF_NAME, closures_text, repo_urdf_dir, urdf_text
+from pusupu.description.robot import TREE_JOINTS
+from pusupu.description.urdf import (
+    CLOSURES_NAME,
+    URDF_NAME,
+    closures_text,
+    repo_urdf_dir,
+    urdf_text,
+)
 
 CLOSURE_TOL = 1e-12  # [m], [m/s], [m/s^2]
 

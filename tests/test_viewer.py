@@ -19,10 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pusupu.description.params import load_params
+from pusupu.description.robot import Robot
+from pusupu.description.urdf import repo_urdf_dir, urdf_text
 from pusupu.errors import InputError
-from pusupu.params import load_params
-from pusupu.robot import Robot
-from pusupu.urdf import repo_urdf_dir, urdf_text
 from pusupu.visualization import (
     ResultFileError,
     RobotMismatchError,

@@ -13,8 +13,8 @@ import pytest
 from proxsuite import proxqp
 
 from pusupu.cli import main
+from pusupu.description.robot import Robot
 from pusupu.dynamics import KaneModel, distribute, line_optimum
-from pusupu.robot import Robot
 from pusupu.studies.robot_info import robot_info
 from pusupu.studies.workspace import home_conditioning, workspace_study
 from pusupu.workspace import (

@@ -18,13 +18,16 @@ from ._version import __version__
 #: Public name -> the module that defines it.
 _API = {
     # description and kinematics
-    "Robot": "robot", "RobotParams": "params", "load_robot": "robot", "load_params": "params",
-    "Trajectory": "trajectory", "TrajectorySpec": "trajectory",
-    "reference_trajectory": "trajectory", "validation_trajectory": "trajectory",
-    "random_states": "trajectory",
-    "AssemblyErrors": "assembly", "parse_assembly_error": "assembly",
-    "FileTrajectory": "trajectory_file", "load_trajectory": "trajectory_file",
-    "save_trajectory": "trajectory_file",
+    "Robot": "description.robot", "RobotParams": "description.params",
+    "load_robot": "description.robot", "load_params": "description.params",
+    "Trajectory": "description.trajectory", "TrajectorySpec": "description.trajectory",
+    "reference_trajectory": "description.trajectory",
+    "validation_trajectory": "description.trajectory",
+    "random_states": "description.trajectory",
+    "AssemblyErrors": "description.assembly", "parse_assembly_error": "description.assembly",
+    "FileTrajectory": "description.trajectory_file",
+    "load_trajectory": "description.trajectory_file",
+    "save_trajectory": "description.trajectory_file",
     # dynamics and allocation
     "KaneModel": "dynamics", "PinocchioModel": "dynamics", "ConstraintSettings": "dynamics",
     "InverseDynamicsResult": "dynamics", "PlatformWrench": "dynamics",
@@ -122,7 +125,17 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
-    from .assembly import AssemblyErrors, parse_assembly_error
+    from .description.assembly import AssemblyErrors, parse_assembly_error
+    from .description.params import RobotParams, load_params
+    from .description.robot import Robot, load_robot
+    from .description.trajectory import (
+        Trajectory,
+        TrajectorySpec,
+        random_states,
+        reference_trajectory,
+        validation_trajectory,
+    )
+    from .description.trajectory_file import FileTrajectory, load_trajectory, save_trajectory
     from .dynamics import (
         AllocationResult,
         ConstraintSettings,
@@ -148,8 +161,6 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
     from .force_data import identification_sets, training_data
     from .force_models import fit_default_models
     from .identification import BranchForceModels, TSFuzzyModel
-    from .params import RobotParams, load_params
-    from .robot import Robot, load_robot
     from .simulation import (
         Comparison,
         RunMetrics,
@@ -163,14 +174,6 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
         run_metrics,
         simulate,
     )
-    from .trajectory import (
-        Trajectory,
-        TrajectorySpec,
-        random_states,
-        reference_trajectory,
-        validation_trajectory,
-    )
-    from .trajectory_file import FileTrajectory, load_trajectory, save_trajectory
     from .workspace import (
         GeometryVariation,
         WorkspaceLimits,

@@ -135,7 +135,7 @@ def _json_flag(p: argparse.ArgumentParser, what: str = "print JSON") -> None:
 
 
 def _robot(args: argparse.Namespace):
-    from .robot import load_robot
+    from .description.robot import load_robot
 
     return load_robot(args.params)
 
@@ -273,7 +273,7 @@ def _present(args: argparse.Namespace, study: Study, folder: OutputFolder | None
 
 def _assembly_error(text: str) -> tuple[float, int]:
     """Argparse type of ``--assembly-error SIZE_MM[,SEED]`` (:func:`parse_assembly_error`)."""
-    from .assembly import parse_assembly_error
+    from .description.assembly import parse_assembly_error
 
     try:
         return parse_assembly_error(text)
@@ -405,9 +405,9 @@ def _smith_args(p: argparse.ArgumentParser) -> None:
 @command("smith", "delay in branch 6 without / with the Smith predictor, and robustness table",
          _smith_args)
 def _smith(args: argparse.Namespace) -> int:
+    from .description.urdf import robot_fingerprint
     from .report.figures import SMITH_FIGURES, smith_figures
     from .studies.smith import smith_study
-    from .urdf import robot_fingerprint
 
     robot = _robot(args)
     base = _settings(args)
@@ -471,10 +471,10 @@ def _redundancy_args(p: argparse.ArgumentParser) -> None:
 @command("redundancy", "why redundant actuation needs force control: internal force against "
          "assembly-error size, per controller", _redundancy_args)
 def _redundancy(args: argparse.Namespace) -> int:
+    from .description.urdf import robot_fingerprint
     from .options import CONTROLLERS as ALL_CONTROLLERS
     from .report.figures import REDUNDANCY_FIGURES, redundancy_figures
     from .studies.redundancy import SEEDS, SIZES, redundancy_study
-    from .urdf import robot_fingerprint
 
     controllers = tuple(c.strip() for c in args.controllers.split(",") if c.strip())
     bad = [c for c in controllers if c not in ALL_CONTROLLERS]
@@ -522,11 +522,11 @@ def _identify_args(p: argparse.ArgumentParser) -> None:
 @command("identify", "T-S fuzzy identification of the six driving forces (Sect. 3, Fig. 9)",
          _identify_args)
 def _identify(args: argparse.Namespace) -> int:
+    from .description.trajectory_file import file_trajectory_data, load_trajectory
+    from .description.urdf import robot_fingerprint
     from .force_data import identification_sets, with_trajectories
     from .report.figures import IDENTIFICATION_FIGURES, identification_figures
     from .studies.identification import identification_study, partition_search
-    from .trajectory_file import file_trajectory_data, load_trajectory
-    from .urdf import robot_fingerprint
 
     robot = _robot(args)
     if args.search:
@@ -599,8 +599,12 @@ def _stop(signum: int, frame: object) -> None:
 @command("view", "Meshcat animation of a result or a trajectory (server or standalone HTML)",
          _view_args)
 def _view(args: argparse.Namespace) -> int:
-    from .trajectory import desired_trajectory
-    from .trajectory_file import file_trajectory_data, is_trajectory_file, load_trajectory
+    from .description.trajectory import desired_trajectory
+    from .description.trajectory_file import (
+        file_trajectory_data,
+        is_trajectory_file,
+        load_trajectory,
+    )
     from .visualization import export_html, load_result, serve
     from .visualization.static_html import COMMANDS_VAR
 
@@ -730,9 +734,9 @@ def _workspace_args(p: argparse.ArgumentParser) -> None:
 @command("workspace", "reachable workspace, conditioning and force maps; the paper's literal "
          "layout beside ours", _workspace_args)
 def _workspace(args: argparse.Namespace) -> int:
+    from .description.urdf import robot_fingerprint
     from .report.figures import WORKSPACE_FIGURES, workspace_figures
     from .studies.workspace import workspace_study
-    from .urdf import robot_fingerprint
 
     robot = _robot(args)
     folder = _staged(args, "workspace", ["workspace.json", *WORKSPACE_FIGURES])

@@ -33,10 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import KaneModel
-from .errors import InputError
-from .robot import Robot
-from .trajectory import (
+from .description.robot import Robot
+from .description.trajectory import (
     Trajectory,
     box_states,
     random_trajectory_specs,
@@ -45,7 +43,9 @@ from .trajectory import (
     sample_trajectory,
     validation_trajectory,
 )
-from .urdf import robot_fingerprint
+from .description.urdf import robot_fingerprint
+from .dynamics import KaneModel
+from .errors import InputError
 
 #: The roles of the three identification sets, in order.
 ROLES = ("train", "validation", "test")
@@ -330,7 +330,8 @@ def with_trajectories(sets: IdentificationSets, robot: Robot,
                       test: Sequence[Trajectory] = ()) -> IdentificationSets:
     """The sets with more trajectories appended: training data or held-out test data.
 
-    A user's trajectory (:func:`pusupu.trajectory_file.file_trajectory_data`) in ``train``
+    A user's trajectory (:func:`pusupu.description.trajectory_file.file_trajectory_data`) in
+    ``train``
     widens what the models see; in ``test`` it scores them on that path without being fitted
     on it. Part names must stay distinct within a set.
 

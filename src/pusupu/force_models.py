@@ -12,11 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from .description.robot import Robot
+from .description.urdf import robot_fingerprint
 from .force_data import DataSet, identification_set
 from .identification.branches import BranchForceModels
 from .identification.ts_fuzzy import TSFuzzyModel
-from .robot import Robot
-from .urdf import robot_fingerprint
 
 _CACHE: dict[tuple, BranchForceModels] = {}
 

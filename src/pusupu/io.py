@@ -268,7 +268,7 @@ class RunManifest:
     Attributes:
         run_id: Unique id of the run (UTC time and random hex).
         command: The command that wrote it, e.g. ``"reproduce"``.
-        robot_fingerprint: :func:`~pusupu.urdf.robot_fingerprint` of the robot it used.
+        robot_fingerprint: :func:`~pusupu.description.urdf.robot_fingerprint` of the robot it used.
         completed: Whether every file of the run is in place (``False`` while a run replaces
             the files of an older one in a folder it shares with other files).
         files: File name -> SHA-256 of every file of the run except ``results.json``.

@@ -21,7 +21,7 @@ ALL_POSITION_CONTROLLERS = ("position", "internal-force")
 #: :data:`TRAJECTORY_FILE_PATTERN`).
 TRAJECTORIES = ("reference", "validation", "hold")
 
-#: A trajectory file's name (``pusupu.trajectory_file``): timed poses or waypoints.
+#: A trajectory file's name (``pusupu.description.trajectory_file``): timed poses or waypoints.
 TRAJECTORY_FILE_PATTERN = r".+\.(toml|csv|TOML|CSV)"
 
 #: Readings of the paper's Fig. 4 for the fuzzy-PI controller: the T–S model of F6 on the

@@ -329,7 +329,7 @@ SETTINGS: dict[str, Option] = options_table(
     Option("amplitude_scale", float, 1.0, "-", "trajectory amplitude factor about the home "
            "pose", minimum=0.0, strict=True, maximum=100.0),
     Option("assembly_error", tuple, None, help="random assembly errors of the plant (size [m], "
-           "seed): every component uniform in +-size (pusupu.assembly)", optional=True,
+           "seed): every component uniform in +-size (pusupu.description.assembly)", optional=True,
            elements=(Option("size", float, unit="m", minimum=0.0),
                      Option("seed", int, minimum=0, maximum=MAX_INT))),
     Option("internal_kp", float, 0.5, "-", "internal-force PI proportional gain (controller "

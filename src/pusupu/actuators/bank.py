@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..params import ControllerParams, MotorParams
+from ..description.params import ControllerParams, MotorParams
 from .pmsm import zoh_block
 
 

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from ..description.params import ControllerParams, MotorParams
 from ..errors import InputError, PusupuError
-from ..params import ControllerParams, MotorParams
 
 N_STATES = 3  # (current PI integral [A s], inverter output [V], q-axis current [A])
 

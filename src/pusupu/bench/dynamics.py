@@ -18,11 +18,11 @@ import numpy as np
 import pinocchio as pin
 
 from pusupu import compiled
+from pusupu.description.robot import load_robot
+from pusupu.description.trajectory import reference_trajectory
 from pusupu.dynamics.kane import KaneModel
 from pusupu.dynamics.pinocchio_model import PinocchioModel
-from pusupu.robot import load_robot
 from pusupu.simulation.core_scenario import core_plant
-from pusupu.trajectory import reference_trajectory
 
 from .timing import median_seconds, ur5_rnea_us
 

@@ -27,8 +27,8 @@ import time
 
 import numpy as np
 
+from pusupu.description.robot import load_robot
 from pusupu.errors import MissingDependencyError
-from pusupu.robot import load_robot
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.engines import core
 

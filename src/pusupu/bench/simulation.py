@@ -27,9 +27,9 @@ import numpy as np
 import pinocchio as pin
 
 from pusupu import compiled
+from pusupu.description.robot import load_robot
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
-from pusupu.robot import load_robot
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
 from pusupu.simulation.core_scenario import core_plant
 from pusupu.simulation.engines import core, python

@@ -1,7 +1,8 @@
 """Workspace benchmarks: classification and force maps per pose, and the report's study.
 
 The results are checked first (the classification's verdict and cond(J_H) against
-:func:`pusupu.kinematics.workspace_report` on the same poses), so a wrong answer cannot produce a
+:func:`pusupu.description.kinematics.workspace_report` on the same poses), so a wrong answer cannot
+produce a
 fast number.
 """
 
@@ -12,7 +13,7 @@ import functools
 
 import numpy as np
 
-from pusupu.robot import load_robot
+from pusupu.description.robot import load_robot
 from pusupu.studies.workspace import workspace_study
 from pusupu.workspace import (
     COARSE_CELLS,

@@ -35,8 +35,8 @@ from ..actuators.pmsm import (
     check_step,
     electrical_state_space,
 )
+from ..description.params import ControllerParams, MotorParams
 from ..errors import InputError, PusupuError
-from ..params import ControllerParams, MotorParams
 from .base import Controller
 
 __all__ = [

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..actuators.pmsm import electrical_state_space
-from ..robot import Robot
+from ..description.robot import Robot
 from .lti import DiscreteStateSpace
 
 

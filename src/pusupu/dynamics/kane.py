@@ -3,7 +3,8 @@ r"""Kane's-method inverse dynamics of the 6PUS-UPU robot (paper Sect. 2, Eqs. (1
 Generalised speeds: the five task rates :math:`\dot q = (\dot x, \dot y, \dot z, \dot\alpha,
 \dot\beta)`. The paper takes six (the spin :math:`\dot\gamma` too) and keeps the middle branch's
 constraint :math:`M_c` as a seventh unknown (Eq. (32)); here the UPU branch's kinematics
-(:math:`\gamma = \gamma(x, y, z, \alpha, \beta)`, see :mod:`pusupu.kinematics`) is built into the
+(:math:`\gamma = \gamma(x, y, z, \alpha, \beta)`, see :mod:`pusupu.description.kinematics`) is
+built into the
 partial velocities, so :math:`M_c` does no virtual work and drops out. Both give the same
 actuator solution set; five independent speeds avoid an unknown that the paper then has to
 eliminate and keep G (5 x 6) exactly the map whose null space is the internal force.
@@ -39,9 +40,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import compiled
+from ..description.kinematics import check_below_fixed_frame, check_workspace, cross, dot
+from ..description.robot import Robot
 from ..errors import InputError, WorkspaceError
-from ..kinematics import check_below_fixed_frame, check_workspace, cross, dot
-from ..robot import Robot
 from ..validation import as_batch
 from .base import InverseDynamicsModel, InverseDynamicsResult, PlatformWrench, min_norm_solution
 

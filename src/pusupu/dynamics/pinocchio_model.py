@@ -1,7 +1,7 @@
 r"""Closed-loop dynamics of the 6PUS-UPU robot on Pinocchio: the reference model and the plant.
 
 The URDF is a kinematic tree (23 joints: middle UPU branch + six slider/U-joint legs); the six
-spherical joints are CONTACT_3D loop closures (:mod:`pusupu.urdf`).
+spherical joints are CONTACT_3D loop closures (:mod:`pusupu.description.urdf`).
 
 Inverse dynamics (Pinocchio has none for closed loops). With :math:`\tau` the tree's RNEA torque
 (external wrench included), :math:`J_c` (18, 23) the stacked closure Jacobian (tip minus hinge
@@ -35,9 +35,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import DivergenceError, InputError, ParameterError
-from ..robot import LEG_COUNT, SLIDER_JOINTS, TREE_JOINTS, BodyInertia, Robot
-from ..urdf import (
+from ..description.robot import LEG_COUNT, SLIDER_JOINTS, TREE_JOINTS, BodyInertia, Robot
+from ..description.urdf import (
     CLOSURES_NAME,
     URDF_NAME,
     closures_text,
@@ -45,6 +44,7 @@ from ..urdf import (
     urdf_text,
     write_description,
 )
+from ..errors import DivergenceError, InputError, ParameterError
 from ..validation import as_batch, check_finite
 from .base import InverseDynamicsModel, InverseDynamicsResult, PlatformWrench, min_norm_solution
 from .friction import SliderFriction
@@ -207,8 +207,10 @@ class PinocchioModel(InverseDynamicsModel):
         constraint_datas: Their ``pin.RigidConstraintData``.
         settings: Baumgarte and proximal-solver settings.
         slider_v_indices: v indices of the six slider joints, shape (6,).
-        tree_q_indices: q index of each :data:`~pusupu.robot.TREE_JOINTS` entry, shape (23,).
-        tree_v_indices: v index of each :data:`~pusupu.robot.TREE_JOINTS` entry, shape (23,).
+        tree_q_indices: q index of each :data:`~pusupu.description.robot.TREE_JOINTS` entry, shape
+            (23,).
+        tree_v_indices: v index of each :data:`~pusupu.description.robot.TREE_JOINTS` entry, shape
+            (23,).
         urdf_path: The URDF that was loaded (``None`` if generated into a temporary folder).
     """
 
@@ -476,7 +478,7 @@ class PinocchioModel(InverseDynamicsModel):
 
         The URDF's leg chain: slider at (x_i, y_i, l_i + z_i) (z_i the leg's zero offset),
         U-joint frame R0_i, axes x then y, link of length L_i along its local z (see
-        :mod:`pusupu.urdf`); tested against Pinocchio's kinematics.
+        :mod:`pusupu.description.urdf`); tested against Pinocchio's kinematics.
         """
         legs = q[:, self._leg_cols]                       # (N, 6, 3): slider, qa, qb
         sa, ca = np.sin(legs[..., 1]), np.cos(legs[..., 1])

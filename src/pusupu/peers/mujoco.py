@@ -54,6 +54,9 @@ except ImportError as exc:  # pragma: no cover - depends on the environment
     raise MissingDependencyError("pusupu.peers.mujoco needs MuJoCo: pip install -e '.[mujoco]'"
                                  ) from exc
 
+from ..description.kinematics import euler_rate_matrix, middle_pose
+from ..description.robot import LEG_COUNT, MIDDLE_JOINTS, SLIDER_JOINTS, TREE_JOINTS, Robot
+from ..description.urdf import closures, urdf_text
 from ..dynamics.base import (
     InverseDynamicsModel,
     InverseDynamicsResult,
@@ -61,9 +64,6 @@ from ..dynamics.base import (
     min_norm_solution,
 )
 from ..dynamics.pinocchio_model import PLATFORM_JOINT, PinocchioModel
-from ..kinematics import euler_rate_matrix, middle_pose
-from ..robot import LEG_COUNT, MIDDLE_JOINTS, SLIDER_JOINTS, TREE_JOINTS, Robot
-from ..urdf import closures, urdf_text
 from ..validation import as_batch
 
 #: Rows of the stacked closure Jacobian (six 3-D point closures).
@@ -156,7 +156,8 @@ def _closure_file(path: Path) -> Path:
 class MujocoPlant(InverseDynamicsModel):
     """The robot as a MuJoCo model: the URDF tree closed by six site-to-site connect equalities.
 
-    All state arrays of this class are in :data:`~pusupu.robot.TREE_JOINTS` order (23 values:
+    All state arrays of this class are in :data:`~pusupu.description.robot.TREE_JOINTS` order (23
+    values:
     [rad] for the revolute joints, [m] for the prismatic ones, and their rates).
 
     Attributes:
@@ -455,7 +456,8 @@ class MujocoPlant(InverseDynamicsModel):
         Jacobian (so G = J_H^T), :math:`N^T S^T u = N^T \tau` gives u* and n, then
         :math:`\lambda` (the force the platform applies to each link tip, frame A) by least
         squares. The tree state comes from the project's kinematics
-        (:meth:`pusupu.robot.Robot.tree_state`); MuJoCo's soft-constraint parameters play no
+        (:meth:`pusupu.description.robot.Robot.tree_state`); MuJoCo's soft-constraint parameters
+        play no
         part.
 
         Args:

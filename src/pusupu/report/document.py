@@ -13,12 +13,12 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from ..description.urdf import robot_fingerprint
 from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
 from ..studies.comparison import CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
-from ..urdf import robot_fingerprint
 from ..visualization import export_html
 from .figures import (
     CLAIM_FIGURES,

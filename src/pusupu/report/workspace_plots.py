@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..canvas import new_figure
+from ..description.trajectory import POSE_NAMES
 from ..studies.workspace import LayoutWorkspace, WorkspaceSlice, WorkspaceStudy
-from ..trajectory import POSE_NAMES
 from ..workspace import LIMIT_NAMES
 from .plots import FIGURE_WIDTH_IN, LEGEND_FONT_PT, MIN_FONT_PT, _finish, _title
 

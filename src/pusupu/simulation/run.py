@@ -7,10 +7,10 @@ import warnings
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..errors import DivergenceError, InputError
 from ..identification import TSFuzzyModel
 from ..identification.exceptions import ExtrapolationWarning, UncoveredInputWarning
-from ..robot import Robot
 from .engines import get_engine, python, resolve_engine
 from .plants import make_plant
 from .recording import Divergence, EngineOutput

@@ -35,19 +35,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..actuators import BankMatrices, BankState, SensorSpec, TransmissionSpec
-from ..assembly import AssemblyErrors
 from ..controllers.delay import delay_samples
 from ..controllers.servo import closed_loop_poles
 from ..controllers.smith_model import branch6_linear_model
+from ..description.assembly import AssemblyErrors
+from ..description.robot import Robot
+from ..description.trajectory_file import desired_path, max_slider_speed
+from ..description.urdf import robot_fingerprint
 from ..dynamics import KaneModel, PinocchioModel, SliderFriction
 from ..errors import DivergenceError, InputError, SettingError
 from ..force_models import default_branch6_model
 from ..identification import TSFuzzyModel
 from ..identification.rule_tables import RuleTables
 from ..options import ALL_POSITION_CONTROLLERS
-from ..robot import Robot
-from ..trajectory_file import desired_path, max_slider_speed
-from ..urdf import robot_fingerprint
 from ..validation import require_memory
 from ..wrench_file import read_wrench
 from .settings import SimulationSettings, as_settings
@@ -427,7 +427,8 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         branch6_model: For ``fuzzy-pi``: a T–S model (evaluated from its tables) or any
             callable pose (5,) [m, rad] -> F6 [N]; ``None`` fits the default T–S model.
         plant_robot: The robot the plant is built from when it differs from ``robot`` (other
-            masses, motor data, or geometry: assembly errors, :mod:`pusupu.assembly`); ``None``
+            masses, motor data, or geometry: assembly errors, :mod:`pusupu.description.assembly`);
+            ``None``
             means ``robot``. The plant is built from its own geometry and starts at rest with
             sliders 1-5 at the model's references of the first desired pose, at the pose its
             closures then take (``docs/assembly_errors.md``). ``settings.assembly_error``

@@ -41,7 +41,7 @@ class SimulationSettings:
         dt: Control period and integration step [s].
         trajectory: ``"reference"``, ``"validation"`` or ``"hold"`` (rest at home), or the
             path of a TOML or CSV file of timed poses or waypoints
-            (:mod:`pusupu.trajectory_file`).
+            (:mod:`pusupu.description.trajectory_file`).
         duration: Simulated time [s]; ``None`` means the trajectory's length.
         force_entry: Where the force PI enters: ``"feedforward"`` (corrects F6*) or ``"current"``.
         delay: Transport delay in the branch-6 command [s] (paper: 0.2 s), >= 0.
@@ -87,10 +87,11 @@ class SimulationSettings:
             times faster (and lasts ``1 / speed_scale`` as long).
         amplitude_scale: Trajectory amplitude factor [-], about the home pose.
         assembly_error: Random assembly errors of the plant, (size [m], seed), or ``None``
-            (the plant as given): :meth:`pusupu.assembly.AssemblyErrors.random` draws every
+            (the plant as given): :meth:`pusupu.description.assembly.AssemblyErrors.random` draws
+            every
             component uniform in [-size, size] and replaces the plant's own errors; the
             controllers, trajectory and theory keep the model robot. The command-line form
-            ``SIZE_MM[,SEED]`` is read by :func:`pusupu.assembly.parse_assembly_error`.
+            ``SIZE_MM[,SEED]`` is read by :func:`pusupu.description.assembly.parse_assembly_error`.
         internal_kp: Proportional gain of the ``internal-force`` controller's PI on n . F [-].
         internal_ki: Its integral gain [1/s]. The defaults (0.5, 20 1/s) hold the internal
             force of a 0.3 mm rail misfit at about 3 N after the start-up transient, against

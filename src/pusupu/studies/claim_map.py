@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..errors import DivergenceError
 from ..identification import TSFuzzyModel
-from ..robot import Robot
 from ..simulation import Comparison, SimulationSettings, compare, simulate
 from ..simulation.scenario import Feedback
 from ..simulation.settings import as_settings

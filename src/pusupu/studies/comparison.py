@@ -9,8 +9,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from ..description.robot import Robot
 from ..identification import TSFuzzyModel
-from ..robot import Robot
 from ..simulation import (
     Comparison,
     RunMetrics,

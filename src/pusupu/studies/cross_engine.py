@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..description.robot import Robot
+from ..description.trajectory import random_states, reference_trajectory
 from ..dynamics.kane import KaneModel
 from ..errors import InputError
 from ..peers.mujoco import BodyComparison, MujocoPlant, MujocoSettings, mujoco_version
-from ..robot import Robot
 from ..simulation import SimulationResult, SimulationSettings, simulate
-from ..trajectory import random_states, reference_trajectory
 
 
 @dataclass(frozen=True)

@@ -11,11 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..description.robot import Robot
+from ..description.trajectory import random_states, reference_trajectory, validation_trajectory
 from ..dynamics import KaneModel, PinocchioModel
 from ..errors import SettingError
-from ..robot import Robot
 from ..schema import MAX_INT, Option
-from ..trajectory import random_states, reference_trajectory, validation_trajectory
 from ..validation import require_memory
 
 #: Tolerances of the check: relative force error [-] and closure residual [m].

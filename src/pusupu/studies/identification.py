@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..force_data import (
     ROLES,
     DataSet,
@@ -38,7 +39,6 @@ from ..force_data import (
 from ..force_models import fit_default_models
 from ..identification import AffineModel, BranchForceModels
 from ..identification.exceptions import IdentificationWarning
-from ..robot import Robot
 
 #: The models of the study, in table order.
 MODEL_NAMES = ("ts", "affine", "static")

@@ -4,14 +4,14 @@ Six position-servoed sliders on a five-degree-of-freedom mechanism fight each ot
 real geometry differs from the nominal one the references come from: the rigid closures cannot
 follow all six references and the servos' integrators build internal force along n. The study
 runs each controller on plants drawn with assembly errors of growing size (the setting
-``assembly_error = (size, seed)``, :mod:`pusupu.assembly`), with the drives' current and bus-
-voltage limits on (``saturation``) and with rigid or compliant transmissions, and records per
-run the internal-force RMS and peak :math:`|n \cdot F|`, the platform pose error, the peak
-current and the first saturation time. Per controller it fits the seed-mean peak internal force
-against the error size (slope, intercept, :math:`R^2`): the physics to be checked, not assumed,
-is that all-position control grows with the misfit until the current limit while the hybrid
-schemes (branch 6 force-controlled) and the internal-force PI hold it at their force loop's
-error.
+``assembly_error = (size, seed)``, :mod:`pusupu.description.assembly`), with the drives' current
+and bus-voltage limits on (``saturation``) and with rigid or compliant transmissions, and
+records per run the internal-force RMS and peak :math:`|n \cdot F|`, the platform pose error,
+the peak current and the first saturation time. Per controller it fits the seed-mean peak
+internal force against the error size (slope, intercept, :math:`R^2`): the physics to be
+checked, not assumed, is that all-position control grows with the misfit until the current limit
+while the hybrid schemes (branch 6 force-controlled) and the internal-force PI hold it at their
+force loop's error.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..description.robot import Robot
+from ..description.trajectory_file import desired_path
 from ..errors import DivergenceError, InputError
-from ..robot import Robot
 from ..simulation import SimulationResult, SimulationSettings, internal_force, simulate
 from ..simulation.settings import as_settings
-from ..trajectory_file import desired_path
 
 #: The controllers compared: the paper's two hybrid schemes and the two all-position ones.
 CONTROLLERS = ("force-pi", "fuzzy-pi", "position", "internal-force")

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING, TypeVar
 import numpy
 import pinocchio
 
+from ..description.robot import Robot, load_robot
 from ..errors import MissingDependencyError
-from ..robot import Robot, load_robot
 from ..simulation import SimulationSettings
 from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
@@ -126,7 +126,7 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
         progress: Called with a line of text at each stage start and end.
         engine: Closed-loop engine of the simulations (``None``: the default for the plant).
         trajectory: The desired path of the closed-loop stages (controllers, delay, claim map):
-            a shipped name or a user's trajectory file (:mod:`pusupu.trajectory_file`).
+            a shipped name or a user's trajectory file (:mod:`pusupu.description.trajectory_file`).
 
     Returns:
         The reproduction.

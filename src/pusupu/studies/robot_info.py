@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot
-from ..trajectory import reference_trajectory, validation_trajectory
+from ..description.robot import Robot
+from ..description.trajectory import reference_trajectory, validation_trajectory
 
 
 @dataclass(frozen=True)

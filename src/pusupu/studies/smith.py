@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..controllers.smith_model import branch6_linear_model
+from ..description.robot import Robot
 from ..errors import DivergenceError
-from ..robot import Robot
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..simulation.metrics import RunMetrics, run_metrics
 from ..simulation.settings import as_settings

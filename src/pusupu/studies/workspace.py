@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot
-from ..trajectory import POSE_NAMES, reference_trajectory
+from ..description.robot import Robot
+from ..description.trajectory import POSE_NAMES, reference_trajectory
 from ..workspace import (
     COARSE_CELLS,
     DEFAULT_ACCEL,

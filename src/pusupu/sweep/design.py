@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from ..robot import Robot
+from ..description.robot import Robot
 from ..workspace import constant_orientation_volume
 from .points import WorkspacePoint
 from .result import PointResult, worker_address

@@ -10,7 +10,8 @@ accepted values of that stream).
 A point's key is the SHA-256 of a canonical JSON (sorted keys, exact float reprs) of everything
 that determines its result: the complete :class:`~pusupu.simulation.SimulationSettings` (fixed
 ones and defaults included), the robot parameters, the robot fingerprint
-(:func:`pusupu.urdf.robot_fingerprint`), the robot variation (mass scales, gains, T–S partition)
+(:func:`pusupu.description.urdf.robot_fingerprint`), the robot variation (mass scales, gains, T–S
+partition)
 and how mass errors are modelled. Two points with one key are one computation.
 
 A workspace sweep (``[sweep] evaluate = "workspace"``) expands into :class:`WorkspacePoint`
@@ -34,13 +35,13 @@ from typing import Any
 
 import numpy as np
 
+from ..description.params import RobotParams, load_params
+from ..description.robot import Robot
+from ..description.trajectory_file import is_trajectory_file, load_trajectory
+from ..description.urdf import robot_fingerprint
 from ..errors import ParameterError, TrajectoryFileError
 from ..identification import DEFAULT_PARTITIONS
-from ..params import RobotParams, load_params
-from ..robot import Robot
 from ..simulation import SimulationSettings
-from ..trajectory_file import is_trajectory_file, load_trajectory
-from ..urdf import robot_fingerprint
 from ..workspace import COARSE_CELLS, DEFAULT_ACCEL, GeometryVariation
 from .spec import WORKSPACE_PARAMETERS, GridAxis, RandomAxis, SpecError, SweepSpec
 
@@ -102,7 +103,7 @@ class SweepPoint:
         settings: The complete simulation settings.
         variation: The robot and controller variation.
         params: The nominal robot parameters.
-        robot_fingerprint: :func:`~pusupu.urdf.robot_fingerprint` of the nominal robot.
+        robot_fingerprint: :func:`~pusupu.description.urdf.robot_fingerprint` of the nominal robot.
         key: SHA-256 (hex) of :meth:`canonical`.
     """
 

@@ -32,9 +32,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..description.params import read_text_file
 from ..errors import InputError, SettingError
 from ..options import SWEEP_EVALUATIONS, TABLE_FORMATS
-from ..params import read_text_file
 from ..schema import SETTINGS, Option
 from ..simulation import RunMetrics
 from ..studies.claim_map import DEFAULT_CLAIM_METRICS, claim_metric_names

@@ -2,7 +2,8 @@
 
 The URDF visuals are loaded by :class:`pinocchio.visualize.MeshcatVisualizer`; each animation
 frame's body placements come from ``pin.forwardKinematics`` + ``pin.updateGeometryPlacements``
-at the tree configuration :meth:`pusupu.robot.Robot.tree_state` gives for that frame's pose,
+at the tree configuration :meth:`pusupu.description.robot.Robot.tree_state` gives for that frame's
+pose,
 so what is drawn is the model that is simulated. The six driving forces are arrows beside the
 rails, in two groups the page toggles between: the *deviation* of each actual force from its
 theoretical value (its own scale and colour map: 2-8 N apart out of 200 N are visible), and the
@@ -26,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pinocchio as pin
 
+from ..description.robot import SLIDER_JOINTS, Robot
+from ..description.urdf import urdf_text
 from ..errors import InputError
 from ..options import ARROW_MODES
-from ..robot import SLIDER_JOINTS, Robot
-from ..urdf import urdf_text
 from .interrupts import interrupts_kept
 from .result_file import check_series
 
@@ -395,7 +396,7 @@ def animate(robot: Robot, t: np.ndarray, pose: np.ndarray,
     """Record the Meshcat scene and animation of a motion of ``robot``.
 
     Poses and forces are linearly interpolated at the frame times (see :func:`frame_times`);
-    each frame's tree configuration comes from :meth:`~pusupu.robot.Robot.tree_state`.
+    each frame's tree configuration comes from :meth:`~pusupu.description.robot.Robot.tree_state`.
 
     Args:
         robot: The robot to draw.

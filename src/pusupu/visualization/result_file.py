@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..description.robot import Robot
+from ..description.urdf import robot_fingerprint
 from ..errors import InputError
 from ..io import read_manifest, sha256
-from ..robot import Robot
-from ..urdf import robot_fingerprint
 
 #: Keys tried, in order, for the drawn poses.
 POSE_KEYS = ("pose_actual", "pose")

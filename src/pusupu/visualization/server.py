@@ -20,7 +20,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..robot import Robot
+from ..description.robot import Robot
 from .animation import RobotAnimation, animate, import_meshcat
 from .meshcat_server import DEFAULT_PORT, LOOPBACK, start
 from .static_html import live_html

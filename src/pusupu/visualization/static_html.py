@@ -30,9 +30,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..errors import OutputError
 from ..io import atomic_write_text
-from ..robot import Robot
 from .animation import (
     ARROW_MAX_LENGTH,
     COLOR_STOPS,

@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..description.params import RobotParams
 from ..errors import ParameterError
-from ..params import RobotParams
 
 #: Centres [deg] of the three rail pairs and of the three hinge pairs.
 RAIL_PAIR_CENTRES_DEG = (0.0, 120.0, 240.0)

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..description.kinematics import rotation
+from ..description.robot import Robot
+from ..description.trajectory import POSE_NAMES
 from ..errors import InputError
-from ..kinematics import rotation
-from ..robot import Robot
-from ..trajectory import POSE_NAMES
 from .limits import WorkspaceLimits
 
 

@@ -10,14 +10,15 @@ A pose (x, y, z, alpha, beta) is inside the workspace when, in this order of che
 4. ``middle_short`` / ``middle_long``: the telescopic middle UPU branch's length |A7 B7| is
    inside the stroke the URDF's prismatic joint ``m_slide`` gives it;
 5. ``condition``: the length-consistent cond(J_H) (angular columns times 1/r,
-   :attr:`pusupu.robot.Robot.jacobian_scale`) is below ``max_condition``;
+   :attr:`pusupu.description.robot.Robot.jacobian_scale`) is below ``max_condition``;
 6. ``joint_angle``: optional, off unless given: every U-joint and spherical hinge articulates
    less than ``max_joint_angle_deg`` from its neutral axis, taken as the link direction at home
    (in frame A for the U-joint on the slider, in the platform frame for the hinge). The robot
    parameters have no joint-angle limit (the paper gives none), so the default limits leave it
    off; the articulations are always computed and reported.
 
-Limits 1-3 and 5 are :func:`pusupu.kinematics.workspace_report`'s (the simulation's check);
+Limits 1-3 and 5 are :func:`pusupu.description.kinematics.workspace_report`'s (the simulation's
+check);
 limit 4 is the mechanism's own (the two middle tubes cannot separate) and is not part of that
 check. Each margin is positive inside, in [m] (cond: [-], joint angle: [deg]); the "binding"
 limit of a pose outside is the first violated one in the order above.
@@ -30,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import kinematics as kin
-from ..params import Geometry
-from ..robot import Robot
+from ..description import kinematics as kin
+from ..description.params import Geometry
+from ..description.robot import Robot
 from ..validation import as_batch
 
 #: The limits in checking order; :attr:`Classification.binding` indexes this tuple.

@@ -43,10 +43,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..dynamics import InverseDynamicsResult, KaneModel, internal_force_range, min_norm_solution
 from ..errors import InputError
 from ..linalg import solve
-from ..robot import Robot
 from ..validation import as_batch
 from .limits import CHUNK, Classification, WorkspaceLimits, classify
 

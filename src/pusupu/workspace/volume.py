@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot
-from ..trajectory import POSE_NAMES
+from ..description.robot import Robot
+from ..description.trajectory import POSE_NAMES
 from .grid import PoseGrid, orientation_box, pose_grid
 from .limits import WorkspaceLimits
 from .maps import DEFAULT_ACCEL, WorkspaceMap, workspace_map

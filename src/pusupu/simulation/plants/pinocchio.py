@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...kinematics import middle_pose
+from ...description.kinematics import middle_pose
 from ..scenario import PlantSpec
 
 

@@ -19,10 +19,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InputError, SettingError
+from ..errors import InputError, SettingError
+from ..schema import MAX_INT, Option
+from ..validation import require_memory
 from .robot import Robot, load_robot
-from .schema import MAX_INT, Option
-from .validation import require_memory
 
 #: Names of the five task coordinates.
 POSE_NAMES = ("x", "y", "z", "alpha", "beta")

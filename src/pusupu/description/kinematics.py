@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .errors import ConvergenceError, InputError, WorkspaceError
-from .linalg import inverse_trace
-from .schema import Option
-from .validation import as_batch
+from ..errors import ConvergenceError, InputError, WorkspaceError
+from ..linalg import inverse_trace
+from ..schema import Option
+from ..validation import as_batch
 
 if TYPE_CHECKING:  # pragma: no cover
     from .robot import Robot

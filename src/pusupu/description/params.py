@@ -10,8 +10,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..errors import ParameterError
 from .assembly import AssemblyErrors
-from .errors import ParameterError
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -200,7 +200,8 @@ class RobotParams:
         controller: Controller gains.
         source: File the parameters were read from (``None`` when built in memory).
         assembly_errors: How the built robot deviates from the nominal geometry
-            (``[assembly_errors]``, :mod:`pusupu.assembly`); ``None``: built as designed.
+            (``[assembly_errors]``, :mod:`pusupu.description.assembly`); ``None``: built as
+            designed.
     """
 
     geometry: Geometry
@@ -259,7 +260,7 @@ def params_from_dict(data: dict[str, Any], path: object = None) -> RobotParams:
     Args:
         data: Mapping with the sections ``geometry``, ``inertia``, ``motor``, ``controller``,
             and optionally ``assembly_errors`` (per-leg lists, SI units,
-            :meth:`pusupu.assembly.AssemblyErrors.from_dict`).
+            :meth:`pusupu.description.assembly.AssemblyErrors.from_dict`).
         path: Where the data came from, quoted in errors.
 
     Returns:

@@ -26,7 +26,7 @@ comment lines ``# name = ...`` and ``# kind = waypoints`` before it.
 :func:`load_trajectory` validates a file against the robot before anything uses it: the
 times (finite, from 0, strictly increasing), every value finite, the file's samples and the
 path between them (sampled every :data:`CHECK_DT`) inside the workspace (reach, rail stroke,
-singularity: :func:`pusupu.kinematics.check_workspace`) and every slider below the speed
+singularity: :func:`pusupu.description.kinematics.check_workspace`) and every slider below the speed
 limit (:func:`max_slider_speed`). Each failure is a :class:`~pusupu.errors.TrajectoryFileError`
 naming the file, the sample (or the time and the samples around it) and the legs.
 """
@@ -45,8 +45,8 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .errors import InputError, TrajectoryFileError, WorkspaceError
-from .io import atomic_write_text
+from ..errors import InputError, TrajectoryFileError, WorkspaceError
+from ..io import atomic_write_text
 from .kinematics import platform_motion
 from .robot import Robot
 from .trajectory import (
@@ -376,7 +376,7 @@ def desired_path(robot: Robot, trajectory: str, speed_scale: float = 1.0,
     Args:
         robot: The robot.
         trajectory: ``"reference"``, ``"validation"``, ``"hold"``, or a trajectory file.
-        speed_scale: Speed factor [-] (:func:`pusupu.trajectory.scale_trajectory`).
+        speed_scale: Speed factor [-] (:func:`pusupu.description.trajectory.scale_trajectory`).
         amplitude_scale: Amplitude factor about home [-].
 
     Returns:

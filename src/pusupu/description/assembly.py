@@ -3,8 +3,8 @@ r"""Assembly errors: how far a built robot's geometry is from the nominal one (S
 A redundantly actuated robot under position control fights itself when its real geometry
 differs from the model's: six sliders driven to the nominal inverse kinematics cannot all be
 reached by the real closures. :class:`AssemblyErrors` holds the deviations of one built robot,
-per leg i = 1..6, and :meth:`pusupu.robot.Robot.with_assembly_errors` turns them into the
-robot's actual geometry (``docs/assembly_errors.md``):
+per leg i = 1..6, and :meth:`pusupu.description.robot.Robot.with_assembly_errors` turns them
+into the robot's actual geometry (``docs/assembly_errors.md``):
 
 * rail i stands at azimuth :math:`\varphi_i + \delta\varphi_i` on radius
   :math:`R_A + \delta R_i`; its slider's U-joint centre sits at :math:`u_i` (x, y, z in frame A)
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError, SettingError
+from ..errors import ParameterError, SettingError
 
 LEGS = 6
 

@@ -7,7 +7,8 @@ each closure pins the link tip (``joint1`` frame + ``placement1``) to the platfo
 (``joint2`` frame + ``placement2``) with a 3-D point constraint.
 
 Both are generated from the robot's actual geometry (``Robot.rail_xy``, ``rail_z_offset``,
-``link_lengths``, ``hinge_local``): a robot with assembly errors (:mod:`pusupu.assembly`) gets
+``link_lengths``, ``hinge_local``): a robot with assembly errors
+(:mod:`pusupu.description.assembly`) gets
 its own URDF and closures, so every engine loading them runs the errored mechanism.
 """
 
@@ -28,7 +29,7 @@ CLOSURES_NAME = "6pus_upu.closures.json"
 
 def repo_urdf_dir() -> Path:
     """The repository's ``urdf/`` folder (next to ``src/``)."""
-    return Path(__file__).resolve().parents[2] / "urdf"
+    return Path(__file__).resolve().parents[3] / "urdf"
 
 
 def _f(x: float) -> str:

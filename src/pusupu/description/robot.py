@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import AssemblyError, ConvergenceError, ParameterError, WorkspaceError
+from ..validation import as_batch
 from . import kinematics as kin
 from .assembly import AssemblyErrors
-from .errors import AssemblyError, ConvergenceError, ParameterError, WorkspaceError
 from .params import Geometry, RobotParams, load_params
-from .validation import as_batch
 
 #: Tree joints in the canonical order used by :meth:`Robot.tree_state` (and the URDF file).
 MIDDLE_JOINTS = ("m_u1", "m_u2", "m_slide", "m_u4", "m_u5")
@@ -63,7 +63,7 @@ def _actual_geometry(g: Geometry, errors: AssemblyErrors | None
     """(rail_xy (6, 2), hinge_local (6, 3), link_lengths (6,), rail_z_offset (6,)) [m].
 
     The nominal arrays when ``errors`` is ``None``; otherwise those of the built robot in the
-    frame of the middle branch's upper U-joint (:mod:`pusupu.assembly`).
+    frame of the middle branch's upper U-joint (:mod:`pusupu.description.assembly`).
     """
     phi = np.deg2rad(np.asarray(g.rail_azimuths_deg))
     psi = np.deg2rad(np.asarray(g.hinge_azimuths_deg))
@@ -86,7 +86,8 @@ def _actual_geometry(g: Geometry, errors: AssemblyErrors | None
 class Robot:
     """The default (or a user-given) 6PUS-UPU robot.
 
-    With assembly errors (``params.assembly_errors``, :mod:`pusupu.assembly`) the arrays are the
+    With assembly errors (``params.assembly_errors``, :mod:`pusupu.description.assembly`) the
+    arrays are the
     built robot's actual geometry, in the frame of the middle branch's upper U-joint (the frame
     the platform pose is measured in); without, the nominal design.
 
@@ -281,7 +282,7 @@ class Robot:
     # ------------------------------------------------------------------ kinematics
     def motion(self, pose: np.ndarray, vel: np.ndarray | None = None,
                acc: np.ndarray | None = None, check: bool = True) -> kin.PlatformMotion:
-        """Full kinematics of a batch of states (see :func:`pusupu.kinematics.platform_motion`).
+        """Full kinematics of a batch of states (:func:`~.kinematics.platform_motion`).
 
         Args:
             pose: Poses of shape (N, 5) [m, rad].
