@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from pusupu.cli import main
+from pusupu.description.trajectory import reference_trajectory
 from pusupu.dynamics import KaneModel
 from pusupu.force_data import identification_sets
 from pusupu.identification.exceptions import IdentificationError
@@ -25,7 +26,6 @@ from pusupu.physics_regressor import (
 from pusupu.sensor_log import SensorModels, measure, write_log
 from pusupu.simulation import SimulationSettings, simulate
 from pusupu.studies.identification import identify_from_data
-from pusupu.trajectory import reference_trajectory
 
 #: The issue's goal for models that see the dynamics, noise-free, held out [N].
 GOAL_RMSE_N = 0.05
@@ -179,7 +179,7 @@ def test_identify_data_cli_writes_nothing_on_a_bad_log(robot, tmp_path, capsys):
 
 def test_identify_data_cli_json_keys(robot, tmp_path, capsys):
     """Identify --data --test-data --json reports every model per set and the parameters."""
-    from pusupu.trajectory import validation_trajectory
+    from pusupu.description.trajectory import validation_trajectory
 
     _log(robot, tmp_path / "tr.csv")
     _log(robot, tmp_path / "te.csv", validation_trajectory(robot))
@@ -194,8 +194,8 @@ def test_identify_data_cli_json_keys(robot, tmp_path, capsys):
 
 def test_excitation_phases_are_the_search_winner_and_beat_the_reference(robot):
     """The stored phases are the seeded search's winner; its cond beats the reference's."""
+    from pusupu.description.trajectory import EXCITATION_PHASES, excitation_spec, reference_spec
     from pusupu.excitation import optimise_excitation, regressor_condition
-    from pusupu.trajectory import EXCITATION_PHASES, excitation_spec, reference_spec
 
     found = optimise_excitation(robot)
     np.testing.assert_allclose(found.spec.phases, EXCITATION_PHASES, rtol=0, atol=1e-12)
@@ -206,7 +206,7 @@ def test_excitation_phases_are_the_search_winner_and_beat_the_reference(robot):
 
 def test_excitation_is_a_builtin_trajectory_inside_the_reference_box(robot):
     """'excitation' samples at rest at both ends and inside the reference's sweep."""
-    from pusupu.trajectory import desired_trajectory, reference_spec
+    from pusupu.description.trajectory import desired_trajectory, reference_spec
 
     tr = desired_trajectory(robot, "excitation")
     box = np.asarray(reference_spec(robot).amplitudes)

@@ -14,9 +14,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .description.robot import Robot
+from .description.trajectory import (
+    EXCITATION_HARMONICS,
+    FourierSpec,
+    excitation_spec,
+    sample_trajectory,
+)
 from .physics_regressor import DEFAULT_FIT, PARAMETER_NAMES, kane_regressor
-from .robot import Robot
-from .trajectory import EXCITATION_HARMONICS, FourierSpec, excitation_spec, sample_trajectory
 
 #: Candidates of the random search and its seed.
 SEARCH_CANDIDATES = 48

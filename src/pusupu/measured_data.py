@@ -36,9 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .description.robot import Robot
 from .errors import InputError
 from .force_data import TrainingData
-from .robot import Robot
 
 #: The quantity of each column family and its default (SI) unit.
 DEFAULT_UNITS = {"time": "s", "length": "m", "angle": "rad", "force": "N", "current": "A"}

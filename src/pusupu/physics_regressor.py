@@ -26,9 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from .description.robot import Robot
 from .dynamics.kane import KaneModel
 from .identification.exceptions import IdentificationError
-from .robot import Robot
 
 #: The dynamic parameters, in column order, with their units.
 PARAMETER_UNITS = {

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .description.robot import Robot
 from .errors import InputError
 from .io import atomic_write_text
-from .robot import Robot
 
 #: First line of every log pusupu writes (a comment the loader skips; marks the file as ours).
 LOG_MARKER = "# pusupu sensor log"

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..description.robot import Robot
 from ..dynamics import KaneModel
 from ..errors import InputError
 from ..force_data import (
@@ -43,7 +44,6 @@ from ..identification.exceptions import IdentificationWarning
 from ..identification.lpv import LPVFuzzyModel
 from ..measured_data import SG_ORDER, SG_WINDOW, MeasuredData, load_measured_data
 from ..physics_regressor import PhysicsModel
-from ..robot import Robot
 
 #: The models of the study, in table order.
 MODEL_NAMES = ("ts", "affine", "static")
