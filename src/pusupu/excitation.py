@@ -1,11 +1,12 @@
 """The identification excitation: Fourier phases that make the physics regressor well posed.
 
-The built-in trajectory ``excitation`` (:func:`pusupu.trajectory.excitation_spec`) is a
-three-harmonic Fourier series per coordinate inside the reference's box. Its phases minimise
+The built-in trajectory ``excitation``
+(:func:`pusupu.description.trajectory.excitation_spec`) is a three-harmonic Fourier series per
+coordinate inside the reference's box. Its phases minimise
 the condition number of the physics regressor's default columns
 (:data:`pusupu.physics_regressor.DEFAULT_FIT`, each scaled to unit norm) over a seeded random
 search (:func:`optimise_excitation`); the winner is stored in
-:data:`pusupu.trajectory.EXCITATION_PHASES`, and a test re-derives it.
+:data:`pusupu.description.trajectory.EXCITATION_PHASES`, and a test re-derives it.
 """
 
 from __future__ import annotations
