@@ -427,6 +427,9 @@ def _compare(args: argparse.Namespace) -> int:
 def _smith_args(p: argparse.ArgumentParser) -> None:
     _sim_options(p)
     _delay_options(p, 0.2)
+    p.add_argument("--no-limit", action="store_true",
+                   help="skip force-PI's K_I stability limit at the delay (predicted from the "
+                   "linear branch-6 loop and simulated; about 10 s)")
 
 
 @command("smith", "delay in branch 6 without / with the Smith predictor, and robustness table",
@@ -441,7 +444,7 @@ def _smith(args: argparse.Namespace) -> int:
     folder = _staged(args, "smith", SMITH_FIGURES)
     with folder or contextlib.nullcontext():
         study = smith_study(robot, args.controller, args.delay, (args.delay_initial,), base,
-                            engine=args.engine)
+                            engine=args.engine, stability_limit=not args.no_limit)
         return _present(args, study, folder, figures=smith_figures,
                         fingerprint=robot_fingerprint(robot))
 

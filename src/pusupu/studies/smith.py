@@ -19,6 +19,7 @@ from ..errors import DivergenceError
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..simulation.metrics import RunMetrics, run_metrics
 from ..simulation.settings import as_settings
+from .delay_limit import DelayLimitStudy, delay_limit_study
 
 #: Model-delay ratios and model-gain ratios of the robustness table (the issue's grid).
 DELAY_RATIOS = (0.8, 0.9, 1.0, 1.1, 1.2)
@@ -206,20 +207,27 @@ class SmithStudy:
         delay: Transport delay [s].
         scenarios: One :class:`DelayStudy` per delay-line initial mode run (``"hold"``,
             ``"zero"``).
-        robustness: The predictor-mismatch runs.
+        robustness: The predictor-mismatch runs. Only force-PI's loop passes through the
+            delay (fuzzy-PI feeds back the T–S estimate on a pose branches 1-5 hold): for
+            fuzzy-PI these rows show the structure, not the predictor's robustness.
         model_check: The branch-6 model against a simulated step of the robot.
+        limit: Force-PI's K_I stability limit at this delay, predicted and simulated
+            (:mod:`pusupu.studies.delay_limit`), or ``None`` when not asked for.
     """
 
     delay: float
     scenarios: dict[str, DelayStudy]
     robustness: tuple[RobustnessPoint, ...]
     model_check: ModelCheck
+    limit: DelayLimitStudy | None = None
 
     def table(self) -> str:
         """Each scenario's table, the robustness table and the branch-6 model check (the CLI)."""
         c = self.model_check
         return "\n\n".join([*(st.table() for st in self.scenarios.values()),
                              robustness_table(self.robustness),
+                             *(() if self.limit is None else (
+                                 "Force-PI's stability limit in K_I:\n\n" + self.limit.table(),)),
                              f"branch-6 model vs simulated step: RMS mismatch "
                              f"{100 * c.rms_error:.1f} % of the step, max "
                              f"{100 * c.max_error:.1f} %, final ratio {c.final_ratio:.4f}"])
@@ -239,13 +247,18 @@ class SmithStudy:
                                 "error": p.error} for p in self.robustness],
                 "branch6_model_check": {"rms_error": self.model_check.rms_error,
                                         "max_error": self.model_check.max_error,
-                                        "final_ratio": self.model_check.final_ratio}}
+                                        "final_ratio": self.model_check.final_ratio},
+                **({} if self.limit is None else {
+                    "ki_limit_predicted": self.limit.ki_limit_predicted,
+                    "ki_limit_simulated": self.limit.ki_limit_simulated,
+                    "stability_limit": self.limit.to_dict()})}
 
 
 def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                 modes: tuple[str, ...] = ("hold",), base: SimulationSettings | None = None,
                 delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
-                branch6_model=None, engine: str | None = None) -> SmithStudy:
+                branch6_model=None, engine: str | None = None,
+                stability_limit: bool = False) -> SmithStudy:
     """Delay scenarios for each delay-line mode, the robustness table and the model check.
 
     The first mode also runs predictor + previewed feed-forward; the others do not.
@@ -260,6 +273,8 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         gain_ratios: Model gain ratios of the robustness table.
         branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
         engine: Closed-loop engine (``None``: the default for the settings' plant).
+        stability_limit: Also find force-PI's K_I stability limit at ``delay`` (predicted and
+            simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 10 s).
 
     Returns:
         The study.
@@ -272,5 +287,7 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
     rob = robustness(robot, controller, delay, delay_ratios, gain_ratios, base=base,
                      branch6_model=branch6_model, engine=engine)
     dt = base.dt
+    limit = (delay_limit_study(robot, delay, base=dataclasses.replace(base, duration=None),
+                               engine=engine) if stability_limit and delay > 0 else None)
     return SmithStudy(delay=delay, scenarios=scenarios, robustness=rob,
-                      model_check=check_branch6_model(robot, dt=dt, engine=engine))
+                      model_check=check_branch6_model(robot, dt=dt, engine=engine), limit=limit)

@@ -1,0 +1,53 @@
+"""Force-PI's K_I stability limit at a 0.2 s delay: the linear prediction against the robot."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from pusupu.errors import InputError
+from pusupu.studies.delay_limit import delay_limit_study
+
+#: The issue's bound on the difference between the predicted and the simulated limit [-].
+AGREEMENT = 0.10
+
+
+@pytest.fixture(scope="module")
+def study(robot):
+    return delay_limit_study(robot, 0.2)
+
+
+def test_predicted_and_simulated_limits_agree(study):
+    """The two limits agree within 10 % and lie near pi / (2 tau) for the paper's small K_P."""
+    assert abs(study.relative_difference) < AGREEMENT
+    assert study.ki_limit_predicted == pytest.approx(study.quarter_wave, rel=0.2)
+
+
+def test_the_sweep_is_consistent(study):
+    """Margins, spectral radius and the simulated verdict agree away from the limit."""
+    for r in study.rows:
+        if r.ki < 0.8 * study.ki_limit_predicted:
+            assert r.phase_margin > 0 and r.spectral_radius < 1 and not r.unstable
+        if r.ki > 1.2 * study.ki_limit_predicted:
+            assert r.phase_margin < 0 and r.spectral_radius > 1 and r.unstable
+    paper = study.rows[0]  # the robot's own K_I (Table 4: 1.2 1/s)
+    assert paper.delay_margin > study.delay  # the paper's gains need no predictor at 0.2 s
+
+
+def test_bad_delay_is_refused(robot):
+    """A delay of 0 s has no limit to find: a named error."""
+    with pytest.raises(InputError, match="delay"):
+        delay_limit_study(robot, 0.0)
+
+
+def test_smith_json_carries_the_limits(capsys):
+    """`pusupu smith --json` has ki_limit_predicted and ki_limit_simulated in 1/s."""
+    from pusupu.cli import main
+
+    assert main(["smith", "--controller", "force-pi", "--duration", "0.3", "--json",
+                 "--no-progress"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert math.isfinite(out["ki_limit_predicted"]) and math.isfinite(out["ki_limit_simulated"])
+    assert out["stability_limit"]["sweep"][0]["phase_margin"] > 0
