@@ -40,6 +40,9 @@ SETTINGS = {
                           friction_coulomb=10.0, speed_feedforward=True,
                           inertia_feedforward=True),
     "force-pi": dict(controller="force-pi"),
+    "internal-force, saturation, compliance, wrench": dict(
+        controller="internal-force", saturation=True, compliance=True,
+        wrench=(1.0, 0.0, -5.0, 0.0, 0.1, 0.0), assembly_error=(0.3e-3, 1)),
 }
 
 
@@ -97,6 +100,18 @@ def test_optional_blocks_match_the_scenario(built):
     assert (cs.f6_feedforward is None) == (b6.feedforward is None)
     assert cs.feedback_fn is None  # a T–S model is evaluated from its tables, force-PI has none
     assert cs.plant.kind in PLANT_KINDS and cs.plant.joint1_placement.shape == (6, 4, 4)
+    m = sc.actuators
+    assert cs.bank_position_branches == m.position_branches == cs.slider_ref.shape[1]
+    assert cs.bank_speed_integral.size == m.position_branches
+    assert cs.has_saturation == (m.current_limit is not None)
+    assert cs.has_internal == (sc.internal is not None)
+    assert cs.internal_direction.shape == ((sc.n_steps + 1, 6) if cs.has_internal else (0, 6))
+    assert cs.has_transmission == (sc.transmission is not None)
+    assert (cs.wrench is None) == (sc.wrench is None)
+    # The plant's G: the drives' own, through compliant screws the sliders' G_s.
+    want = (m.velocity_gain if sc.transmission is None
+            else sc.transmission.slider_gain(m.velocity_gain))
+    assert np.array_equal(cs.plant_damping, want)
 
 
 def test_unknown_plant_kind_is_a_named_error(built):

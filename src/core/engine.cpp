@@ -3,10 +3,11 @@
 //
 // It is the Python reference engine (src/pusupu/simulation/engines/python.py) transcribed
 // operation by operation, in the same order, on the same numbers: the blocks (actuator_bank.hpp,
-// branch6.hpp and what it holds, rule_tables.hpp, recorder.hpp) are the Python blocks' twins,
-// the plant is the class of CorePlant.kind (plant.hpp; today the Pinocchio constrained plant,
-// the same libpinocchio constraintDynamics the `pin` wheel calls). Where a comment says
-// "python.py" it names the line this code mirrors.
+// branch6.hpp and what it holds, internal_force.hpp, transmission.hpp, rule_tables.hpp,
+// recorder.hpp) are the Python blocks' twins, the plant is the class of CorePlant.kind
+// (plant.hpp; today the Pinocchio constrained plant, the same libpinocchio constraintDynamics
+// the `pin` wheel calls, and its platform-wrench Jacobian). Where a comment says "python.py" it
+// names the line this code mirrors.
 //
 // Units: SI throughout (m, rad, s, N, A); forces are slider forces [N], positive up.
 
@@ -26,10 +27,12 @@
 #include "branch6.hpp"
 #include "divergence.hpp"
 #include "input.hpp"
+#include "internal_force.hpp"
 #include "middle_pose.hpp"
 #include "plant.hpp"
 #include "recorder.hpp"
 #include "rule_tables.hpp"
+#include "transmission.hpp"
 
 namespace nb = nanobind;
 using Eigen::VectorXd;
@@ -76,9 +79,19 @@ nb::dict run_closed_loop(nb::handle sc) {
                       mq_v = array<int64_t>(sc, "middle_q", 5);
   const int64_t *sq = sq_v.data(), *sv = sv_v.data(), *mq = mq_v.data();
   ActuatorBank act(sc);
-  const double m_rot_dt = scalar<double>(sc, "rotor_inertia") / dt;
+  const int servoed = act.p;  // 6: all sliders servoed (position, internal-force), no branch 6
+  const bool saturation = act.has_limit;
+  const double rotor = scalar<double>(sc, "rotor_inertia");
+  const double m_rot_dt = rotor / dt;
   const View<double> f_init = array<double>(sc, "initial_forces", 6);
   Branch6 ctl(sc, dt, f_init.data()[5]);
+  std::unique_ptr<InternalForce> internal;
+  if (scalar<bool>(sc, "has_internal")) internal = std::make_unique<InternalForce>(sc, dt, n1);
+  // The G the plant was built with: the drives' velocity_gain, through springs the sliders' G_s.
+  const View<double> plant_damping_v = array<double>(sc, "plant_damping", 6);
+  const double *plant_damping = plant_damping_v.data();
+  const bool has_wrench = !object(sc, "wrench").is_none();
+  const View<double> wrench = has_wrench ? array<double>(sc, "wrench", 6 * n1) : View<double>();
   // Slider friction (pusupu.dynamics.SliderFriction): F_f(v) and dt s(v) on the armature.
   const bool has_friction = scalar<bool>(sc, "has_friction");
   const double fr_viscous = scalar<double>(sc, "friction_viscous");
@@ -87,7 +100,7 @@ nb::dict run_closed_loop(nb::handle sc) {
   const bool measure = scalar<bool>(sc, "sensor_read");
   // The slider armature without friction (rotor + the servos' dt G): Plant.armature.
   double base_armature[6] = {0, 0, 0, 0, 0, 0};
-  if (has_friction) {
+  if (has_friction || saturation) {
     const View<double> arm = array<double>(sc, "armature", size_t(nv));
     for (int i = 0; i < 6; ++i) base_armature[i] = arm.data()[sv[i]];
   }
@@ -100,8 +113,9 @@ nb::dict run_closed_loop(nb::handle sc) {
   const bool has_ff = !object(sc, "f6_feedforward").is_none();
   const bool has_speed = !object(sc, "speed_ref").is_none();
   const View<double> ff = has_ff ? array<double>(sc, "f6_feedforward", n1) : View<double>();
-  const View<double> speed = has_speed ? array<double>(sc, "speed_ref", 5 * n1) : View<double>();
-  const View<double> slider_ref = array<double>(sc, "slider_ref", 5 * n1);
+  const size_t P = size_t(servoed);
+  const View<double> speed = has_speed ? array<double>(sc, "speed_ref", P * n1) : View<double>();
+  const View<double> slider_ref = array<double>(sc, "slider_ref", P * n1);
   std::unique_ptr<RuleTables> tables;
   if (scalar<bool>(sc, "has_tables")) tables = std::make_unique<RuleTables>(sc);
   const nb::object feedback_fn = object(sc, "feedback_fn");
@@ -113,11 +127,20 @@ nb::dict run_closed_loop(nb::handle sc) {
   VectorXd v = Eigen::Map<const VectorXd>(array<double>(sc, "v0", nv).data(), nv);
   VectorXd tau = VectorXd::Zero(nv);
   double F_screw[6], currents[6], F_em[6], f0[6], sl[6], vs[6], vs_new[6], pose[5];
+  double extra[6], gain_s[6], u_new[6];
   for (int i = 0; i < 6; ++i) {
     F_screw[i] = f_init.data()[i];
     currents[i] = F_screw[i] / act.fpa;
   }
-  double cmd_plant = F_screw[5];
+  // The branch-6 command, or the internal-force command along n when all six sliders are
+  // servoed (none at rest: the servos hold the static forces).
+  double cmd_plant = servoed == 5 ? F_screw[5] : 0.0;
+  // Compliant transmissions: the motor sides start at rest, the springs holding the forces.
+  std::unique_ptr<Transmission> tr;
+  if (scalar<bool>(sc, "has_transmission")) {
+    for (int i = 0; i < 6; ++i) sl[i] = q[sq[i]];
+    tr = std::make_unique<Transmission>(sc, sl, F_screw);
+  }
   Recorder rec(scalar<size_t>(sc, "n_records"));
   plant->accelerations(q, v, tau);
   middle_pose(q, mq, pose);
@@ -134,48 +157,85 @@ nb::dict run_closed_loop(nb::handle sc) {
       for (; k < n; ++k) {
         const size_t k1 = k + 1;
         for (int i = 0; i < 6; ++i) sl[i] = q[sq[i]], vs[i] = v[sv[i]];
-        // Branch 6: force controller (model and sensor read at the start of the step).
-        double estimate = 0.0;
-        const bool has_estimate = tables || callback;
-        if (tables) {
-          middle_pose(q, mq, pose);
-          bool clamped, uncovered;
-          estimate = tables->evaluate(pose, clamped, uncovered);
-          if (clamped) {
-            tables->excess(pose, excess.data());
-            rec.clamped(excess);
+        // What the drives' encoders read: the sliders, or the motor sides through a spring.
+        const double *enc = tr ? tr->position : sl, *enc_rate = tr ? tr->rate : vs;
+        if (servoed == 6) {  // all six sliders servoed; an internal-force PI along n or none
+          if (internal) cmd_plant = internal->step(k, F_screw, extra);
+          act.prepare(&slider_ref.data()[6 * k1], enc, 0.0,
+                      has_speed ? &speed.data()[6 * k1] : nullptr, internal ? extra : nullptr,
+                      f0);
+        } else {  // python.py's _hybrid_forces
+          // Branch 6: force controller (model and sensor read at the start of the step).
+          double estimate = 0.0;
+          const bool has_estimate = tables || callback;
+          if (tables) {
+            middle_pose(q, mq, pose);
+            bool clamped, uncovered;
+            estimate = tables->evaluate(pose, clamped, uncovered);
+            if (clamped) {
+              tables->excess(pose, excess.data());
+              rec.clamped(excess);
+            }
+            if (uncovered) ++rec.uncovered_steps;
+          } else if (callback) {
+            estimate = call(feedback_fn, q, mq);
           }
-          if (uncovered) ++rec.uncovered_steps;
-        } else if (callback) {
-          estimate = call(feedback_fn, q, mq);
+          const double measured = measure ? ctl.sensor.read(F_screw[5], noise.data()[k]) : 0.0;
+          // Branch6.law_inputs: (reference, feedback) of the reading.
+          double ref = reference.data()[k1], fb = estimate;
+          bool ref_numpy = true, fb_numpy = false;
+          if (!has_estimate || ctl.model_reference)
+            fb = measured, fb_numpy = ctl.sensor.reading_numpy();
+          if (has_estimate && ctl.model_reference) ref = estimate, ref_numpy = false;
+          const double u = ctl.control(ref, fb, has_ff ? &ff.data()[k1] : nullptr, ref_numpy,
+                                       fb_numpy);
+          cmd_plant = ctl.command(u, inertia.data()[k1], excitation.data()[k1]);
+          act.prepare(&slider_ref.data()[5 * k1], enc, cmd_plant,
+                      has_speed ? &speed.data()[5 * k1] : nullptr, nullptr, f0);
         }
-        const double measured = measure ? ctl.sensor.read(F_screw[5], noise.data()[k]) : 0.0;
-        // Branch6.law_inputs: (reference, feedback) of the reading.
-        double ref = reference.data()[k1], fb = estimate;
-        bool ref_numpy = true, fb_numpy = false;
-        if (!has_estimate || ctl.model_reference)
-          fb = measured, fb_numpy = ctl.sensor.reading_numpy();
-        if (has_estimate && ctl.model_reference) ref = estimate, ref_numpy = false;
-        const double u = ctl.control(ref, fb, has_ff ? &ff.data()[k1] : nullptr, ref_numpy,
-                                     fb_numpy);
-        cmd_plant = ctl.command(u, inertia.data()[k1], excitation.data()[k1]);
-        act.prepare(&slider_ref.data()[5 * k1], sl, cmd_plant,
-                    has_speed ? &speed.data()[5 * k1] : nullptr, f0);
-        for (int i = 0; i < 6; ++i) tau[sv[i]] = f0[i] - act.velocity_gain[i] * vs[i];
+        // This step's G when it differs from the plant's own (a drive saturated), else null.
+        const double *damping = nullptr;
+        if (saturation) {  // the drives' limits at the start velocity (ActuatorBank.limit)
+          act.limit(enc_rate, f0);
+          if (act.any_saturated) {
+            damping = act.step_gain;
+            rec.saturated(double(k1) * dt, act.saturated);
+          }
+        }
+        if (tr) {  // the springs turn the drives' force into the sliders'
+          tr->prepare(f0, damping ? act.step_gain : act.velocity_gain, sl, f0, gain_s);
+          if (damping) damping = gain_s;
+        }
+        // PinocchioPlant.step: tau = J_P^T w at the start positions, plus f0 - G v on the
+        // sliders; a saturated step's armature rotor + dt G.
+        if (has_wrench) plant->platform_wrench_torques(q, &wrench.data()[6 * k], tau);
+        const double *G = damping ? damping : plant_damping;
+        for (int i = 0; i < 6; ++i) {
+          const double slider = f0[i] - G[i] * vs[i];
+          tau[sv[i]] = has_wrench ? tau[sv[i]] + slider : slider;
+        }
         if (has_friction)  // SliderFriction.force_and_slope: F_f(v) now, dt s(v) as armature
           for (int i = 0; i < 6; ++i) {
             const double t = std::tanh(vs[i] / fr_speed);
             tau[sv[i]] += -fr_viscous * vs[i] - fr_coulomb * t;
+            const double base = damping ? rotor + dt * damping[i] : base_armature[i];
             plant->set_armature(
-                int(sv[i]),
-                base_armature[i] + dt * (fr_viscous + (fr_coulomb / fr_speed) * (1.0 - t * t)));
+                int(sv[i]), base + dt * (fr_viscous + (fr_coulomb / fr_speed) * (1.0 - t * t)));
           }
+        else if (saturation)  // PinocchioPlant writes it from the first saturated step on
+          for (int i = 0; i < 6; ++i)
+            plant->set_armature(int(sv[i]), damping ? rotor + dt * damping[i] : base_armature[i]);
         // PinocchioModel.advance: a = constraintDynamics(q, v, tau); v += dt a; q += dt v.
         v += dt * plant->accelerations(q, v, tau);
         q += dt * v;
         for (int i = 0; i < 6; ++i) vs_new[i] = v[sv[i]];
-        act.commit(vs_new, F_em, currents);
-        for (int i = 0; i < 6; ++i) F_screw[i] = F_em[i] - m_rot_dt * (vs_new[i] - vs[i]);
+        if (!tr) {
+          act.commit(vs_new, F_em, currents);
+          for (int i = 0; i < 6; ++i) F_screw[i] = F_em[i] - m_rot_dt * (vs_new[i] - vs[i]);
+        } else {  // the motor sides' new rates drive the servos; the springs' force is the screw's
+          tr->commit(vs_new, u_new, F_screw);
+          act.commit(u_new, F_em, currents);
+        }
         ctl.sensor.update(F_screw[5]);
         // The divergence checks, in python.py's order.
         int arg;

@@ -1,4 +1,5 @@
-// pusupu.controllers.ForceController: the branch-6 force PI (CoreScenario's law_* fields).
+// pusupu.controllers.ForceController: the branch-6 force PI (CoreScenario's law_* fields), and
+// the internal-force PI (internal_force.hpp).
 #pragma once
 
 #include <cmath>
@@ -17,6 +18,9 @@ struct ForceController {
         ki_dt(scalar<double>(sc, "law_ki") * dt),
         integral(scalar<double>(sc, "law_initial_integral")),
         feedforward_entry(scalar<bool>(sc, "law_feedforward_entry")) {}
+  /// ForceController(ForceGains(kp, ki), dt, entry, initial_integral).
+  ForceController(double kp_, double ki, double dt, bool feedforward_entry_, double integral_)
+      : kp(kp_), ki_dt(ki * dt), integral(integral_), feedforward_entry(feedforward_entry_) {}
 
   /// ForceController.step. `ref_numpy`, `fb_numpy`: whether Python's reference and
   /// measurement are numpy.float64 (for the wording of the error only).

@@ -8,6 +8,7 @@
 #include <string>
 
 #include <pinocchio/algorithm/constrained-dynamics.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/serialization/model.hpp>
 
 #include "input.hpp"
@@ -48,6 +49,11 @@ PinocchioPlant::PinocchioPlant(nb::handle plant) {
   prox = pinocchio::ProximalSettings(scalar<double>(plant, "accuracy"),
                                      scalar<double>(plant, "mu"),
                                      scalar<int>(plant, "max_iter"));
+  platform_joint = scalar<size_t>(plant, "platform_joint_id");
+  if (platform_joint == 0 || platform_joint >= size_t(model.njoints))
+    throw std::invalid_argument("platform_joint_id: " + std::to_string(platform_joint) +
+                                " is no joint of the model");
+  platform_J = pinocchio::Data::Matrix6x::Zero(6, model.nv);
   data = std::make_unique<pinocchio::Data>(model);
   pinocchio::initConstraintDynamics(model, *data, constraint_models, constraint_datas);
 }
@@ -57,6 +63,17 @@ const Eigen::VectorXd &PinocchioPlant::accelerations(const Eigen::VectorXd &q,
                                                      const Eigen::VectorXd &tau) {
   return pinocchio::constraintDynamics(model, *data, q, v, tau, constraint_models,
                                        constraint_datas, prox);
+}
+
+void PinocchioPlant::platform_wrench_torques(const Eigen::VectorXd &q, const double w[6],
+                                             Eigen::VectorXd &tau) {
+  // pin.computeJointJacobians, then getJointJacobian(platform, LOCAL_WORLD_ALIGNED): the
+  // Jacobian at O_B with frame-A axes, so the frame-A wrench applies directly. Same data as
+  // the constraint solve, as in Python (constraintDynamics recomputes what it reads).
+  pinocchio::computeJointJacobians(model, *data, q);
+  pinocchio::getJointJacobian(model, *data, platform_joint, pinocchio::LOCAL_WORLD_ALIGNED,
+                              platform_J);
+  tau.noalias() = platform_J.transpose() * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(w);
 }
 
 double PinocchioPlant::closure_gap() const {  // PinocchioModel.closure_gap

@@ -27,12 +27,16 @@ class PinocchioPlant final : public Plant {
                                        const Eigen::VectorXd &tau) override;
   double closure_gap() const override;
   void set_armature(int i, double value) override { model.armature[i] = value; }
+  void platform_wrench_torques(const Eigen::VectorXd &q, const double w[6],
+                               Eigen::VectorXd &tau) override;
 
   pinocchio::Model model;
   std::unique_ptr<pinocchio::Data> data;
   pinocchio::RigidConstraintModelVector constraint_models;
   pinocchio::RigidConstraintDataVector constraint_datas;
   pinocchio::ProximalSettings prox;
+  size_t platform_joint;                  // the joint whose LOCAL_WORLD_ALIGNED Jacobian is J_P
+  pinocchio::Data::Matrix6x platform_J;  // 6 x nv; the columns off the support stay zero
 };
 
 }  // namespace pusupu

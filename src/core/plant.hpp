@@ -23,8 +23,14 @@ class Plant {
                                                const Eigen::VectorXd &tau) = 0;
   /// Largest tip-to-hinge distance of the last solve [m].
   virtual double closure_gap() const = 0;
-  /// Sets the armature of velocity index `i` [kg] (the friction's per-step slope).
+  /// Sets the armature of velocity index `i` [kg] (the friction's per-step slope, a saturated
+  /// step's dt G).
   virtual void set_armature(int i, double value) = 0;
+  /// The generalised forces J_P^T w (nv,) of a platform wrench w (6,) (force at O_B [N], moment
+  /// about O_B [N m], frame A) at positions q, written into `tau`
+  /// (PinocchioModel.platform_wrench_torques).
+  virtual void platform_wrench_torques(const Eigen::VectorXd &q, const double w[6],
+                                       Eigen::VectorXd &tau) = 0;
 };
 
 /// The plant of a CorePlant; std::invalid_argument (ValueError) naming an unknown kind.

@@ -3,8 +3,10 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -16,17 +18,20 @@
 
 namespace pusupu {
 
-/// A float64 numpy array of the given shape that owns `values` (moved in).
-inline nb::ndarray<nb::numpy, double> to_numpy(std::vector<double> &&values,
-                                               std::initializer_list<size_t> shape) {
-  auto *heap = new std::vector<double>(std::move(values));
-  nb::capsule owner(heap, [](void *p) noexcept { delete static_cast<std::vector<double> *>(p); });
-  return nb::ndarray<nb::numpy, double>(heap->data(), shape, owner);
+/// A float64 (or int64) numpy array of the given shape that owns `values` (moved in).
+template <class T>
+nb::ndarray<nb::numpy, T> to_numpy(std::vector<T> &&values, std::initializer_list<size_t> shape) {
+  auto *heap = new std::vector<T>(std::move(values));
+  nb::capsule owner(heap, [](void *p) noexcept { delete static_cast<std::vector<T> *>(p); });
+  return nb::ndarray<nb::numpy, T>(heap->data(), shape, owner);
 }
 
 struct Recorder {
   size_t k = 0, clamped_steps = 0, uncovered_steps = 0;
   std::vector<double> t, pose, sliders, forces, command6, currents, closure, max_excess;
+  std::vector<int64_t> saturated_steps = std::vector<int64_t>(6, 0);
+  std::vector<double> first_saturation =
+      std::vector<double>(6, std::numeric_limits<double>::infinity());
 
   explicit Recorder(size_t m)
       : t(m), pose(5 * m), sliders(6 * m), forces(6 * m), command6(m), currents(6 * m),
@@ -51,6 +56,15 @@ struct Recorder {
       max_excess[i] = std::max(max_excess[i], excess[i]);
   }
 
+  /// Recorder.saturated: a step at time t [s] in which `branches` (6,) sat on a drive limit.
+  void saturated(double time, const bool branches[6]) {
+    for (int i = 0; i < 6; ++i)
+      if (branches[i]) {
+        ++saturated_steps[i];
+        if (std::isinf(first_saturation[i])) first_saturation[i] = time;
+      }
+  }
+
   /// The output dict; `stop` (with its time [s]) when the run diverged.
   nb::dict output(const Stop *stop, double stop_time, double loop_s) {
     const size_t m = k, na = max_excess.size();
@@ -69,6 +83,8 @@ struct Recorder {
     out["clamped_steps"] = clamped_steps;
     out["uncovered_steps"] = uncovered_steps;
     out["max_excess"] = to_numpy(std::move(max_excess), {na});
+    out["saturated_steps"] = to_numpy(std::move(saturated_steps), {6});
+    out["first_saturation"] = to_numpy(std::move(first_saturation), {6});
     out["loop_s"] = loop_s;
     if (stop)
       out["divergence"] = nb::make_tuple(stop_time, stop->kind, stop->value, stop->branch,

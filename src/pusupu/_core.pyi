@@ -11,7 +11,7 @@ eigen_version: str
 compiler: str
 
 def run_closed_loop(scenario: CoreScenario) -> dict[str, Any]:
-    """Run a CoreScenario; the recorded arrays, counts, divergence, loop time."""
+    """Run a CoreScenario; the recorded arrays, T–S and saturation counts, divergence, loop time."""
 
 def constraint_dynamics_seconds(plant: CorePlant, q: np.ndarray, v: np.ndarray,
                                 tau: np.ndarray, number: int) -> float:

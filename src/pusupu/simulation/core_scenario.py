@@ -13,10 +13,13 @@ Names follow the Python block each value comes from, prefixed by it: ``bank_*``
 (:class:`~pusupu.actuators.SensorSpec`), ``f6_*`` (the branch-6 signals of
 :class:`~pusupu.simulation.scenario.Branch6`), ``ts_*``
 (:class:`~pusupu.identification.rule_tables.RuleTables`), ``friction_*``
-(:class:`~pusupu.dynamics.SliderFriction`). An absent optional block has ``has_<block>`` False
+(:class:`~pusupu.dynamics.SliderFriction`), ``internal_*``
+(:class:`~pusupu.simulation.scenario.InternalForceLaw`), ``transmission_*``
+(:class:`~pusupu.actuators.TransmissionSpec`). An absent optional block has ``has_<block>`` False
 and empty arrays; an absent optional signal is ``None``. Shapes below: n = n_steps + 1 control
-instants, nq / nv the plant tree's sizes, c closures, n_s Smith-model states, n_a active T–S
-inputs, C = 2**n_a cell corners, R stored rules, G grid nodes.
+instants, P the position-servoed branches (5 or 6), nq / nv the plant tree's sizes, c closures,
+n_s Smith-model states, n_a active T–S inputs, C = 2**n_a cell corners, R stored rules, G grid
+nodes.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..dynamics import PinocchioModel
+from ..dynamics.pinocchio_model import PLATFORM_JOINT
 from ..errors import InputError
 from ..identification.rule_tables import RuleTables
 from .scenario import Scenario
@@ -67,6 +71,7 @@ class CorePlant:
         accuracy: Proximal solver accuracy [-].
         mu: Proximal regularisation [-].
         max_iter: Proximal solver iterations at most.
+        platform_joint_id: The platform's joint, whose Jacobian maps a platform wrench.
     """
 
     kind: str
@@ -80,6 +85,7 @@ class CorePlant:
     accuracy: float
     mu: float
     max_iter: int
+    platform_joint_id: int
 
 
 def core_plant(pm: PinocchioModel) -> CorePlant:
@@ -104,7 +110,8 @@ def core_plant(pm: PinocchioModel) -> CorePlant:
         joint2_placement=_frozen([cm.joint2_placement.homogeneous for cm in cms]),
         baumgarte_kp=_frozen([cm.m_baumgarte_parameters.Kp for cm in cms]),
         baumgarte_kd=_frozen([cm.m_baumgarte_parameters.Kd for cm in cms]),
-        accuracy=float(s.accuracy), mu=float(s.mu), max_iter=int(s.max_iter))
+        accuracy=float(s.accuracy), mu=float(s.mu), max_iter=int(s.max_iter),
+        platform_joint_id=int(pm.model.getJointId(PLATFORM_JOINT)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,8 +139,12 @@ class CoreScenario:
         friction_coulomb: Coulomb force [N].
         friction_speed: Velocity scale of the tanh [m/s].
         initial_forces: Static min-norm forces at the first pose (6,) [N].
-        slider_ref: Slider references of branches 1-5 (n, 5) [m].
-        speed_ref: Slider speed feed-forward (n, 5) [m/s], or ``None``.
+        slider_ref: Slider references of the position-servoed branches (n, P) [m].
+        speed_ref: Slider speed feed-forward (n, P) [m/s], or ``None``.
+        plant_damping: The servos' implicit slider damping G the plant was built with (6,)
+            [N s/m]: ``bank_velocity_gain``, or through compliant transmissions their G_s.
+        wrench: External platform wrench per control instant (n, 6) [N, N m] (force at O_B,
+            moment about O_B, frame A), or ``None``.
         bank_screw_ratio: Motor angle per slider travel 2 pi / lead [rad/m].
         bank_force_per_amp: Slider force per q-axis ampere [N/A].
         bank_position_kp: Position-loop gain [1/s].
@@ -147,8 +158,26 @@ class CoreScenario:
         bank_lam2: Mean current per held input (2,).
         bank_current_per_velocity: Current reference per new slider velocity (6,) [A s/m].
         bank_velocity_gain: |dF/dv+| per branch (6,) [N s/m].
+        bank_position_branches: P, the position-servoed branches (5: branch 6 force-commanded;
+            6: the all-position controllers).
+        has_saturation: Whether the drives' current references are bounded (the limits below).
+        bank_current_limit: The drive's current limit [A] (0 without saturation).
+        bank_voltage_limit: The drive's bus voltage [V].
+        bank_resistance: Winding resistance [ohm].
+        bank_emf_constant: Back-EMF constant [V s/rad].
         bank_electrical: Initial electrical states (6, 3) [A s, V, A].
-        bank_speed_integral: Initial speed-PI integrals (5,) [rad].
+        bank_speed_integral: Initial speed-PI integrals (P,) [rad].
+        has_internal: Whether the internal-force PI runs (controller ``internal-force``).
+        internal_kp: Its proportional gain [-].
+        internal_ki: Its integral gain [1/s].
+        internal_reference: Its reference n . F* per control instant (n,) [N], or empty.
+        internal_direction: The unit internal-force direction per control instant (n, 6), or
+            empty.
+        has_transmission: Whether the transmissions are compliant (the motor sides a state).
+        transmission_stiffness: Axial stiffness k [N/m].
+        transmission_damping: Axial damping c [N s/m].
+        transmission_rotor_mass: Reflected rotor inertia m_r [kg].
+        transmission_dt: The step the transmission is solved with [s].
         law_kp: Force-PI proportional gain [-].
         law_ki: Force-PI integral gain [1/s].
         law_initial_integral: Initial PI integral [N].
@@ -217,6 +246,8 @@ class CoreScenario:
     initial_forces: np.ndarray
     slider_ref: np.ndarray
     speed_ref: np.ndarray | None
+    plant_damping: np.ndarray
+    wrench: np.ndarray | None
     bank_screw_ratio: float
     bank_force_per_amp: float
     bank_position_kp: float
@@ -230,8 +261,24 @@ class CoreScenario:
     bank_lam2: np.ndarray
     bank_current_per_velocity: np.ndarray
     bank_velocity_gain: np.ndarray
+    bank_position_branches: int
+    has_saturation: bool
+    bank_current_limit: float
+    bank_voltage_limit: float
+    bank_resistance: float
+    bank_emf_constant: float
     bank_electrical: np.ndarray
     bank_speed_integral: np.ndarray
+    has_internal: bool
+    internal_kp: float
+    internal_ki: float
+    internal_reference: np.ndarray
+    internal_direction: np.ndarray
+    has_transmission: bool
+    transmission_stiffness: float
+    transmission_damping: float
+    transmission_rotor_mass: float
+    transmission_dt: float
     law_kp: float
     law_ki: float
     law_initial_integral: float
@@ -314,7 +361,10 @@ def core_scenario(sc: Scenario) -> CoreScenario:
     """
     p, m, b6 = sc.plant, sc.actuators, sc.branch6
     fr, sm, dl = p.friction, b6.smith, b6.delay
+    law, tr = sc.internal, sc.transmission
     armature = p.model.model.armature if p.armature is None else p.armature
+    # The G the plant is built with (plants.make_plant): through springs, the sliders' G_s.
+    damping = m.velocity_gain if tr is None else tr.slider_gain(m.velocity_gain)
     return CoreScenario(
         plant=core_plant(p.model), dt=float(sc.dt), n_steps=int(sc.n_steps),
         record_every=int(sc.record_every), n_records=int(sc.n_records),
@@ -329,6 +379,8 @@ def core_scenario(sc: Scenario) -> CoreScenario:
         friction_speed=1.0 if fr is None else float(fr.speed),
         initial_forces=_frozen(sc.initial_forces), slider_ref=_frozen(sc.slider_ref),
         speed_ref=None if sc.speed_ref is None else _frozen(sc.speed_ref),
+        plant_damping=_frozen(damping),
+        wrench=None if sc.wrench is None else _frozen(sc.wrench),
         bank_screw_ratio=float(m.screw_ratio), bank_force_per_amp=float(m.force_per_amp),
         bank_position_kp=float(m.position_kp), bank_speed_kv=float(m.speed_kv),
         bank_speed_tv=float(m.speed_tv), bank_speed_gain=float(m.speed_gain),
@@ -336,8 +388,23 @@ def core_scenario(sc: Scenario) -> CoreScenario:
         bank_phi=_frozen(m.phi), bank_gamma=_frozen(m.gamma), bank_psi2=_frozen(m.psi2),
         bank_lam2=_frozen(m.lam2), bank_current_per_velocity=_frozen(m.current_per_velocity),
         bank_velocity_gain=_frozen(m.velocity_gain),
+        bank_position_branches=int(m.position_branches),
+        has_saturation=m.current_limit is not None,
+        bank_current_limit=0.0 if m.current_limit is None else float(m.current_limit),
+        bank_voltage_limit=float(m.voltage_limit), bank_resistance=float(m.resistance),
+        bank_emf_constant=float(m.emf_constant),
         bank_electrical=_frozen(sc.actuator_state.electrical),
         bank_speed_integral=_frozen(sc.actuator_state.speed_integral),
+        has_internal=law is not None,
+        internal_kp=0.0 if law is None else float(law.kp),
+        internal_ki=0.0 if law is None else float(law.ki),
+        internal_reference=_EMPTY_F if law is None else _frozen(law.reference),
+        internal_direction=_EMPTY_F.reshape(0, 6) if law is None else _frozen(law.direction),
+        has_transmission=tr is not None,
+        transmission_stiffness=0.0 if tr is None else float(tr.stiffness),
+        transmission_damping=0.0 if tr is None else float(tr.damping),
+        transmission_rotor_mass=0.0 if tr is None else float(tr.rotor_mass),
+        transmission_dt=0.0 if tr is None else float(tr.dt),
         law_kp=float(b6.law.kp), law_ki=float(b6.law.ki),
         law_initial_integral=float(b6.law.initial_integral),
         law_feedforward_entry=b6.law.entry == "feedforward",

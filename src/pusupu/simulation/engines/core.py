@@ -45,6 +45,8 @@ def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
         command6=raw["command6"], currents=raw["currents"], closure=raw["closure"],
         clamped_steps=int(raw["clamped_steps"]), uncovered_steps=int(raw["uncovered_steps"]),
         max_excess=np.asarray(raw["max_excess"]),
+        saturated_steps=np.asarray(raw["saturated_steps"]),
+        first_saturation=np.asarray(raw["first_saturation"]),
         divergence=None if div is None else Divergence(*div))
     return out, float(raw["loop_s"])
 
