@@ -15,8 +15,9 @@ import json
 import numpy as np
 import pytest
 
-from pusupu.errors import InputError, SettingError
+from pusupu.errors import SettingError
 from pusupu.simulation import SimulationSettings, internal_force, run_metrics, simulate
+from pusupu.simulation.engines import resolve_engine
 
 DURATION = 2.0
 
@@ -105,10 +106,15 @@ def test_json_reports_the_internal_force(runs):
     assert d["internal_force_rms_N"] == pytest.approx(np.sqrt(np.mean(n_f ** 2)))
 
 
-def test_compiled_engine_refuses_until_it_has_them(robot):
-    """The compiled engine names the controller it does not run."""
-    with pytest.raises(InputError, match="does not run controller 'position'"):
-        simulate(robot, SimulationSettings(controller="position", duration=0.01), engine="core")
+def test_compiled_engine_runs_them(robot):
+    """With no engine named the compiled engine runs both controllers, as the Python one does."""
+    for ctl in ("position", "internal-force"):
+        s = SimulationSettings(controller=ctl, duration=0.2, assembly_error=(0.3e-3, 1))
+        assert resolve_engine(None, s) == "core"
+        a, b = simulate(robot, s), simulate(robot, s, engine="python")
+        for name in ("forces_actual", "command6", "pose_actual"):
+            x, y = getattr(a, name), getattr(b, name)
+            assert np.abs(x - y).max() <= 1e-9 * np.abs(y).max(), (ctl, name)
 
 
 def test_cli_assembly_error_option(capsys):

@@ -13,7 +13,13 @@ engines' own arithmetic. Why the tolerances hold (docs/core.md):
   F = F_em - J (2 pi / lead)^2 (v+ - v) / dt), 5.2e-14 on the command, 1.2e-15 on poses and
   6.5e-16 on sliders. ``REL_TOL`` = 1e-9 leaves three orders of magnitude;
 * the closure gap is itself round-off (~1e-10 m, a difference of ~0.3 m positions whose ulp is
-  5.6e-17 m): it is compared absolutely, to ``CLOSURE_ATOL`` = 1e-13 m (measured 2.0e-16 m).
+  5.6e-17 m): it is compared absolutely, to ``CLOSURE_ATOL`` = 1e-13 m (measured 2.0e-16 m);
+* the internal-force command lambda (``command6`` of controller ``internal-force``) is the PI of
+  n . F, the internal component of ~200 N screw forces: on the nominal plant over 0.6 s it
+  stays at 0.02 N, so the forces' round-off (~3e-10 N) is 1.4e-8 of its own largest value. It
+  is compared at REL_TOL of the forces' scale (``FORCE_SCALED``); with an assembly error
+  (lambda ~1.3 kN) it meets REL_TOL of its own (measured 2.3e-13);
+* drive saturation is counted exactly: the steps on a limit and the first time per drive.
 """
 
 from __future__ import annotations
@@ -37,6 +43,10 @@ REL_TOL = 1e-9
 CLOSURE_ATOL = 1e-13
 #: Signals compared relatively.
 SIGNALS = ("t", "pose", "sliders", "forces", "command6", "currents")
+#: A 0.3 mm assembly error (seed 1), the issue-27 plant of the all-position controllers.
+ERROR = (0.3e-3, 1)
+#: A platform wrench [N at O_B, N m about O_B, frame A].
+WRENCH = (20.0, -10.0, -50.0, 2.0, -1.0, 3.0)
 
 
 def _heavy(robot: Robot) -> Robot:
@@ -45,12 +55,26 @@ def _heavy(robot: Robot) -> Robot:
     return Robot.from_params(dataclasses.replace(p, inertia=inertia))
 
 
-def _assert_same(a, b):
+def _weak_misfit(robot: Robot) -> Robot:
+    """A plant whose drives stop at 1 A, rail 1 moved 1 mm out (tests/test_saturation.py)."""
+    p = robot.params
+    weak = Robot.from_params(dataclasses.replace(
+        p, motor=dataclasses.replace(p.motor, peak_current=1.0)))
+    rail = weak.rail_xy.copy()
+    rail[0] *= 1.0 + 1e-3 / np.linalg.norm(rail[0])
+    return dataclasses.replace(weak, rail_xy=rail)
+
+
+def _assert_same(a, b, command_scale: float = 0.0):
     assert a.t.shape == b.t.shape, (a.t.shape, b.t.shape)
     for name in SIGNALS:
         x, y = getattr(a, name), getattr(b, name)
         scale = max(float(np.abs(x).max()), 1e-300)
+        if name == "command6":
+            scale = max(scale, command_scale)
         assert np.abs(x - y).max() <= REL_TOL * scale, name
+    assert np.array_equal(a.saturated_steps, b.saturated_steps)
+    assert np.array_equal(a.first_saturation, b.first_saturation)
     assert np.abs(a.closure - b.closure).max() <= CLOSURE_ATOL
     assert (a.clamped_steps, a.uncovered_steps) == (b.clamped_steps, b.uncovered_steps)
     assert a.max_excess.shape == b.max_excess.shape
@@ -66,10 +90,10 @@ def _assert_same(a, b):
         assert np.isnan(da.value) or abs(da.value - db.value) <= tol
 
 
-def _both(robot, settings, model=None, plant_robot=None):
+def _both(robot, settings, model=None, plant_robot=None, force_scaled=False):
     sc = build_scenario(robot, settings, model, plant_robot=plant_robot)
     a, b = python.run(sc), core.run(sc)
-    _assert_same(a, b)
+    _assert_same(a, b, float(np.abs(a.forces).max()) if force_scaled else 0.0)
     return a, b
 
 
@@ -104,14 +128,46 @@ CASES = {
                                smith=True, friction_coulomb=10.0),
     "speed and amplitude scale": dict(controller="fuzzy-pi", speed_scale=3.0,
                                       amplitude_scale=1.5, friction_viscous=100.0),
+    # Issue 27: the all-position controllers, drive saturation, compliance, platform loads.
+    "position": dict(controller="position"),
+    "position, assembly error": dict(controller="position", assembly_error=ERROR),
+    "internal-force": dict(controller="internal-force"),
+    "internal-force, assembly error": dict(controller="internal-force", assembly_error=ERROR),
+    "saturation, position": dict(controller="position", saturation=True),
+    "saturation, internal-force": dict(controller="internal-force", saturation=True),
+    "saturation, force-pi, excitation": dict(controller="force-pi", saturation=True,
+                                             excitation6=(0.2, 300.0)),
+    "saturation, compliance, friction": dict(controller="position", saturation=True,
+                                             compliance=True, friction_coulomb=10.0),
+    "compliance": dict(controller="force-pi", compliance=True),
+    "compliance, fuzzy-pi, friction": dict(controller="fuzzy-pi", compliance=True,
+                                           friction_viscous=100.0),
+    "compliance, internal-force, assembly error": dict(controller="internal-force",
+                                                       compliance=True, assembly_error=ERROR),
+    "wrench": dict(controller="force-pi", wrench=WRENCH),
+    "wrench, fuzzy-pi, friction": dict(controller="fuzzy-pi", wrench=WRENCH,
+                                       friction_viscous=100.0),
+    "tool mass": dict(controller="force-pi", tool_mass=5.0),
+    "tool mass, wrench, internal-force": dict(controller="internal-force", tool_mass=5.0,
+                                              wrench=WRENCH, assembly_error=ERROR),
 }
+#: Cases run on another plant robot than the model: the weak drives saturate there.
+PLANT_ROBOTS = {case: _weak_misfit for case in CASES if case.startswith("saturation")}
+#: Cases whose command6 is compared at the forces' scale (module doc).
+FORCE_SCALED = {"internal-force"}
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_engines_agree(robot, case):
     """Every recorded signal of the core equals the reference engine's (see module doc)."""
-    a, _ = _both(robot, SimulationSettings(duration=0.6, **CASES[case]))
+    plant = PLANT_ROBOTS[case](robot) if case in PLANT_ROBOTS else None
+    a, _ = _both(robot, SimulationSettings(duration=0.6, **CASES[case]), plant_robot=plant,
+                 force_scaled=case in FORCE_SCALED)
     assert a.divergence is None and a.t.size == 121
+    if case in PLANT_ROBOTS:  # the limits are reached, and counted alike
+        assert a.saturated_steps.sum() > 0 and np.isfinite(a.first_saturation).any()
+    if CASES[case]["controller"] == "position":
+        assert np.all(a.command6 == 0.0)
 
 
 def test_engines_agree_with_a_plant_model_mismatch(robot):
@@ -228,6 +284,23 @@ def test_engines_agree_on_a_users_trajectory_file(robot, tmp_path):
     a, _ = _both(robot, SimulationSettings(controller="force-pi", trajectory=str(path),
                                            friction_coulomb=20.0, sensor_bandwidth=30.0))
     assert a.divergence is None and a.t.size == 121
+
+
+def test_engines_agree_on_a_wrench_file(robot, tmp_path):
+    """A wrench file's profile (a step in fz, fx, mx) added to a constant wrench: same in both."""
+    path = tmp_path / "load.csv"
+    path.write_text("t,fx,fy,fz,mx,my,mz\n0,0,0,0,0,0,0\n0.2,0,0,0,0,0,0\n"
+                    "0.3,5,0,-40,1,0,0\n", encoding="utf-8")
+    a, _ = _both(robot, SimulationSettings(controller="fuzzy-pi", duration=0.6,
+                                           wrench_file=str(path), wrench=(0, 0, -5.0, 0, 0, 0)))
+    assert a.divergence is None and a.t.size == 121
+
+
+def test_all_position_divergence_stops_both_at_the_same_step(robot):
+    """The internal-force controller on a misfit past a current bound stops alike."""
+    a, _ = _both(robot, SimulationSettings(controller="internal-force", duration=0.5,
+                                           assembly_error=(1e-3, 1), max_current_a=2.0))
+    assert a.divergence is not None and a.divergence.kind == "current"
 
 
 def test_feedback_model_exception_is_reported_alike(robot):

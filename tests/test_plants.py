@@ -133,6 +133,12 @@ def test_engine_resolution_and_refusals(robot):
     s = SimulationSettings(controller="force-pi", duration=0.01, plant="mujoco")
     assert resolve_engine(None, SimulationSettings()) == "core"
     assert resolve_engine(None, s) == "python"
+    # The compiled engine runs every option of issue 27 on the Pinocchio plant, not on MuJoCo.
+    for extra in (dict(controller="position"), dict(controller="internal-force"),
+                  dict(saturation=True), dict(compliance=True), dict(wrench=(0, 0, -1.0, 0, 0, 0)),
+                  dict(tool_mass=1.0)):
+        assert resolve_engine(None, SimulationSettings(**extra)) == "core", extra
+        assert resolve_engine(None, SimulationSettings(plant="mujoco", **extra)) == "python"
     assert resolve_engine("python", SimulationSettings()) == "python"
     with pytest.raises(InputError, match="engine 'core' does not run the 'mujoco' plant"):
         simulate(robot, s, engine="core")

@@ -72,9 +72,11 @@ def test_wrench_file_profile_is_interpolated_and_added(robot, tmp_path):
     base = dict(controller="force-pi", trajectory="hold", duration=1.0)
     by_file = simulate(robot, SimulationSettings(wrench_file=str(f), **base))
     constant = simulate(robot, SimulationSettings(wrench=(0, 0, -40.0, 0, 0, 0), **base))
-    free = simulate(robot, SimulationSettings(**base), engine="python")
     early = by_file.t <= 0.5
-    assert np.array_equal(by_file.forces_actual[early], free.forces_actual[early])
+    for engine in ("core", "python"):  # the file's zeros change nothing, in either engine
+        loaded = simulate(robot, SimulationSettings(wrench_file=str(f), **base), engine=engine)
+        free = simulate(robot, SimulationSettings(**base), engine=engine)
+        assert np.array_equal(loaded.forces_actual[early], free.forces_actual[early]), engine
     # 0.4 s after the step the transient has decayed to 1e-4 of the 40 N load.
     diff = _generalized(robot, by_file, -1) - _generalized(robot, constant, -1)
     assert np.abs(diff).max() < 1e-4 * 40.0

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 from ...compiled import build_info
 from ...errors import CoreUnavailableError, InputError
-from ...options import ALL_POSITION_CONTROLLERS, DEFAULT_ENGINE, ENGINES
+from ...options import DEFAULT_ENGINE, ENGINES
 from ..recording import EngineOutput
 from ..scenario import Scenario
 from ..settings import SimulationSettings
@@ -23,14 +23,6 @@ def core_lacks(settings: SimulationSettings) -> str:
     """What of ``settings`` the compiled engine does not run, in words ("" if it runs all)."""
     if settings.plant not in CORE_PLANTS:
         return f"the {settings.plant!r} plant"
-    if settings.controller in ALL_POSITION_CONTROLLERS:
-        return f"controller {settings.controller!r}"
-    if settings.saturation:
-        return "drive saturation"
-    if settings.compliance:
-        return "compliant transmissions"
-    if settings.wrench is not None or settings.wrench_file is not None:
-        return "a platform wrench"
     return ""
 
 
