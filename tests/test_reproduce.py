@@ -140,7 +140,9 @@ def test_bench_quick_json_has_every_key_and_its_ratios_are_those_of_its_parts(ca
             "predict_us", "constraint_dynamics_us", "mujoco_step_us", "mujoco_bare_step_us",
             "sim_over_mujoco", "core_step_us", "core_fuzzy_step_us", "core_over_floor",
             "core_fuzzy_over_force", "sim_core_realtime_factor", "kane_core_us_per_sample",
-            "kane_core_over_rnea", "rnea_core_us")
+            "kane_core_over_rnea", "rnea_core_us", "core_errored_over_nominal",
+            "core_saturation_over_nominal", "core_compliance_over_nominal",
+            "core_wrench_over_nominal", "core_saturating_over_free")
     for k in keys:
         assert k in data and math.isfinite(data[k]) and data[k] > 0.0, k
     ratios = {"kane_over_rnea": ("kane_us_per_sample", "rnea_us"),

@@ -16,10 +16,19 @@ its time counts.
 * ``core_sim_wall_s`` / ``core_fuzzy_sim_wall_s``: the whole :func:`simulate` with the core
   (scenario build, loop, result); ``sim_core_realtime_factor`` /
   ``sim_core_fuzzy_realtime_factor``: simulated over wall time.
+* ``core_<variant>_over_<base>``: the compiled loop's step (its own ``loop_s`` per step) on a
+  scenario with one option changed over the same scenario without it, the median of per-round
+  ratios measured back to back (each pair first checked against the reference engine):
+  ``errored`` (a plant with ``assembly_error = (0.3 mm, seed 1)``), ``saturation`` (the limits
+  checked every step; on the nominal plant no drive reaches them), ``compliance``, ``wrench``
+  (force-PI, over ``nominal``), and ``saturating_over_free`` (controller ``position`` on a plant
+  with 1 A drives and rail 1 moved 1 mm out: drives on their limit, over the same run with
+  ``saturation`` off).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import tempfile
 
@@ -29,7 +38,7 @@ import pinocchio as pin
 from pusupu import compiled
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
-from pusupu.robot import load_robot
+from pusupu.robot import Robot, load_robot
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
 from pusupu.simulation.core_scenario import core_plant
 from pusupu.simulation.engines import core, python
@@ -97,6 +106,52 @@ def _core(robot, duration: float, rounds: int, number: int) -> dict[str, float]:
     return out
 
 
+def _weak_misfit(robot: Robot) -> Robot:
+    """The plant with 1 A drives and rail 1 moved 1 mm out (its drives saturate)."""
+    p = robot.params
+    weak = Robot.from_params(dataclasses.replace(
+        p, motor=dataclasses.replace(p.motor, peak_current=1.0)))
+    rail = weak.rail_xy.copy()
+    rail[0] *= 1.0 + 1e-3 / np.linalg.norm(rail[0])
+    return dataclasses.replace(weak, rail_xy=rail)
+
+
+#: The option changed, per key: (key, controller, base options, variant options, plant robot).
+_VARIANTS = (
+    ("core_errored_over_nominal", "force-pi", {}, {"assembly_error": (0.3e-3, 1)}, False),
+    ("core_saturation_over_nominal", "force-pi", {}, {"saturation": True}, False),
+    ("core_compliance_over_nominal", "force-pi", {}, {"compliance": True}, False),
+    ("core_wrench_over_nominal", "force-pi", {},
+     {"wrench": (20.0, -10.0, -50.0, 2.0, -1.0, 3.0)}, False),
+    ("core_saturating_over_free", "position", {}, {"saturation": True}, True),
+)
+
+
+def _core_variants(robot, duration: float, rounds: int) -> dict[str, float]:
+    """The compiled step with one option changed over the step without it (same run)."""
+    out: dict[str, float] = {}
+    for key, ctl, base, variant, weak in _VARIANTS:
+        plant = _weak_misfit(robot) if weak else None
+        pair = [build_scenario(robot, SimulationSettings(controller=ctl, duration=duration,
+                                                         **opts), plant_robot=plant)
+                for opts in (base, variant)]
+        for sc in pair:  # a wrong run must not be timed
+            ref, got = python.run(sc), core.run(sc)
+            assert got.divergence is None and got.t.size == ref.t.size
+            for name in ("pose", "sliders", "forces", "currents"):
+                a, b = getattr(ref, name), getattr(got, name)
+                assert np.abs(a - b).max() <= ENGINE_TOL * np.abs(a).max(), (key, name)
+            assert np.array_equal(ref.saturated_steps, got.saturated_steps), key
+        if weak:  # the saturating run does saturate
+            assert core.run(pair[1]).saturated_steps.sum() > 0
+        ratios = []
+        for _ in range(rounds):  # back to back, so that both see the same machine load
+            steps = [core.run_timed(sc)[1] / sc.n_steps for sc in pair]
+            ratios.append(steps[1] / steps[0])
+        out[key] = float(np.median(ratios))
+    return out
+
+
 def run(quick: bool = False) -> dict[str, float]:
     """Time the closed-loop scenario (both controllers) and, unless quick, the reproduction."""
     robot = load_robot()
@@ -121,6 +176,7 @@ def run(quick: bool = False) -> dict[str, float]:
     out["sim_over_floor"] = out["sim_wall_s"] / out["sim_floor_s"]
     out["sim_us_per_step"] = 1e6 * out["sim_wall_s"] / steps
     out.update(_core(robot, duration, 3 if quick else 7, 300 if quick else 3000))
+    out.update(_core_variants(robot, duration, 5 if quick else 15))
     out["core_speedup_over_python"] = out["sim_us_per_step"] / out["core_step_us"]
     if not quick:
         with tempfile.TemporaryDirectory() as d:
