@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import tempfile
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,7 +39,7 @@ import pinocchio as pin
 from pusupu import compiled
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
-from pusupu.robot import Robot, load_robot
+from pusupu.robot import load_robot
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
 from pusupu.simulation.core_scenario import core_plant
 from pusupu.simulation.engines import core, python
@@ -106,35 +107,35 @@ def _core(robot, duration: float, rounds: int, number: int) -> dict[str, float]:
     return out
 
 
-def _weak_misfit(robot: Robot) -> Robot:
+def _weak_misfit(robot):
     """The plant with 1 A drives and rail 1 moved 1 mm out (its drives saturate)."""
     p = robot.params
-    weak = Robot.from_params(dataclasses.replace(
+    weak = type(robot).from_params(dataclasses.replace(
         p, motor=dataclasses.replace(p.motor, peak_current=1.0)))
     rail = weak.rail_xy.copy()
     rail[0] *= 1.0 + 1e-3 / np.linalg.norm(rail[0])
     return dataclasses.replace(weak, rail_xy=rail)
 
 
-#: The option changed, per key: (key, controller, base options, variant options, plant robot).
-_VARIANTS = (
-    ("core_errored_over_nominal", "force-pi", {}, {"assembly_error": (0.3e-3, 1)}, False),
-    ("core_saturation_over_nominal", "force-pi", {}, {"saturation": True}, False),
-    ("core_compliance_over_nominal", "force-pi", {}, {"compliance": True}, False),
-    ("core_wrench_over_nominal", "force-pi", {},
-     {"wrench": (20.0, -10.0, -50.0, 2.0, -1.0, 3.0)}, False),
-    ("core_saturating_over_free", "position", {}, {"saturation": True}, True),
+#: The option changed, per key: (key, controller, the option, on the 1 A / 1 mm plant).
+_VARIANTS: tuple[tuple[str, str, dict[str, Any], bool], ...] = (
+    ("core_errored_over_nominal", "force-pi", {"assembly_error": (0.3e-3, 1)}, False),
+    ("core_saturation_over_nominal", "force-pi", {"saturation": True}, False),
+    ("core_compliance_over_nominal", "force-pi", {"compliance": True}, False),
+    ("core_wrench_over_nominal", "force-pi", {"wrench": (20.0, -10.0, -50.0, 2.0, -1.0, 3.0)},
+     False),
+    ("core_saturating_over_free", "position", {"saturation": True}, True),
 )
 
 
 def _core_variants(robot, duration: float, rounds: int) -> dict[str, float]:
     """The compiled step with one option changed over the step without it (same run)."""
     out: dict[str, float] = {}
-    for key, ctl, base, variant, weak in _VARIANTS:
+    for key, ctl, variant, weak in _VARIANTS:
         plant = _weak_misfit(robot) if weak else None
         pair = [build_scenario(robot, SimulationSettings(controller=ctl, duration=duration,
                                                          **opts), plant_robot=plant)
-                for opts in (base, variant)]
+                for opts in ({}, variant)]
         for sc in pair:  # a wrong run must not be timed
             ref, got = python.run(sc), core.run(sc)
             assert got.divergence is None and got.t.size == ref.t.size
