@@ -222,7 +222,7 @@ nb::dict run_closed_loop(nb::handle sc) {
             plant->set_armature(
                 int(sv[i]), base + dt * (fr_viscous + (fr_coulomb / fr_speed) * (1.0 - t * t)));
           }
-        else if (saturation)  // PinocchioPlant writes it from the first saturated step on
+        else if (saturation)  // a saturated step's rotor + dt G, else the plant's own again
           for (int i = 0; i < 6; ++i)
             plant->set_armature(int(sv[i]), damping ? rotor + dt * damping[i] : base_armature[i]);
         // PinocchioModel.advance: a = constraintDynamics(q, v, tau); v += dt a; q += dt v.
