@@ -3,7 +3,8 @@
 What "readable at the report's width" means here (pusupu.report.plots states the numbers):
 the figure is at most PAGE_MAX_WIDTH_PX pixels wide at its DPI, so the page never shrinks it;
 every text is at least MIN_FONT_PT points; no legend lies over an axes that is drawn; no two
-texts overlap; everything is inside the figure.
+texts overlap; no axis label touches another panel (its data area or tick labels); everything
+is inside the figure.
 """
 
 from __future__ import annotations
@@ -77,4 +78,41 @@ def readability_problems(fig: Any, name: str) -> list[str]:
             if inter is not None and min(inter.width, inter.height) > OVERLAP_PX:
                 title = ax.get_title() or ax.get_ylabel() or "an axes"
                 problems.append(f"{name}: a legend lies over the axes {title!r}")
+    return problems + neighbour_problems(fig, name)
+
+
+TOUCH_PX = 2.0  # [px] an axis label this close to another panel's artists reads as touching it
+
+
+def _panel_boxes(ax: Any, renderer: Any, drawn: list[Any]) -> list[Any]:
+    """Boxes of what ``ax`` draws: its data area and its drawn tick labels."""
+    boxes = [ax.get_window_extent(renderer)]
+    for axis in (ax.xaxis, ax.yaxis):
+        boxes += [t.get_window_extent(renderer) for t in axis.get_ticklabels(which="both")
+                  if any(t is d for d in drawn)]
+    return [b for b in boxes if b.width > 0 and b.height > 0]
+
+
+def neighbour_problems(fig: Any, name: str) -> list[str]:
+    """Axis labels that touch or overlap another panel's data area or tick labels."""
+    from matplotlib.transforms import Bbox
+
+    renderer = fig.canvas.get_renderer()
+    drawn = _drawn_texts(fig, renderer)  # also lays the figure out as it is saved
+    axes = [ax for ax in fig.get_axes() if ax.get_visible() and ax.axison]
+    problems = []
+    for a in axes:
+        labels = [lab for lab in (a.xaxis.label, a.yaxis.label)
+                  if lab.get_visible() and lab.get_text().strip()]
+        for lab in labels:
+            box = lab.get_window_extent(renderer).expanded(1.0, 1.0).padded(TOUCH_PX)
+            for b in axes:
+                if b is a:
+                    continue
+                if any(Bbox.intersection(box, other) is not None
+                       for other in _panel_boxes(b, renderer, drawn)):
+                    where = b.get_title() or b.get_ylabel() or b.get_xlabel() or "a colour bar"
+                    problems.append(f"{name}: the label {lab.get_text()!r} of "
+                                    f"{a.get_title() or 'an axes'!r} touches the panel {where!r}")
+                    break
     return problems

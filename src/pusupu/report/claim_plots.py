@@ -28,6 +28,22 @@ ROW_IN = 0.62
 LABEL_LINE_IN = 0.17
 #: Font of the cell texts [pt] (the minimum is plots.MIN_FONT_PT).
 CELL_FONT_PT = 8.5
+#: What the short column and row labels of :func:`pusupu.studies.claim_grid.short_label` mean
+#: (printed under the map, one line each, only for the labels the map uses).
+LABEL_KEY = {
+    "(a) T-S fb": "(a) T-S fb: the T–S model of F6 at the measured pose is the fuzzy-PI's "
+                  "feedback, e = F6* - F6_hat (the default reading of the paper's Fig. 4)",
+    "(b) T-S ref": "(b) T-S ref: the T–S model is the PI's reference, the measured force its "
+                   "feedback, e = F6_hat - F6_meas",
+    "with ff": "with ff: the theoretical force F6* is fed forward and the PI corrects it",
+    "no ff (c)": "no ff (c): no feed-forward, the PI output is the current command (reading (c))",
+    "speed x": "speed xk: the reference trajectory run k times faster",
+    "ampl x": "ampl xk: the reference motion's amplitude scaled by k",
+    "bias ": "bias: constant offset of the branch-6 force sensor",
+    "F_c ": "F_c: Coulomb friction force of each slider",
+    "f_c ": "f_c: force-sensor bandwidth",
+    "noise ": "noise: standard deviation of the force sensor's white noise",
+}
 
 
 @overload
@@ -49,7 +65,10 @@ def claim_map_figure(study: ClaimMapStudy, path: str | Path,
     """
     g = claim_grid(study.rows, study.axes)
     n_rows, n_cols = g.wins.shape
-    left, right, bottom = 1.9, 1.3, 0.2
+    labels = [g.col_label(j) for j in range(n_cols)] + [g.row_label(i) for i in range(n_rows)]
+    key = [text for short, text in LABEL_KEY.items() if any(short in lab for lab in labels)]
+    left, right = 1.9, 1.3
+    bottom = 0.2 + LABEL_LINE_IN * 1.15 * len(key)  # the key, one line per label used
     top = 0.5 + LABEL_LINE_IN * len(g.col_names)  # the title, then one label line per axis
     height = top + bottom + ROW_IN * n_rows
     fig = new_figure((plots.FIGURE_WIDTH_IN, height), margins=(left, right, top, bottom))
@@ -72,7 +91,10 @@ def claim_map_figure(study: ClaimMapStudy, path: str | Path,
                         0.18 / plots.FIGURE_WIDTH_IN, ROW_IN * n_rows / height))
     bar = fig.colorbar(im, cax=cax, ticks=range(7))
     bar.ax.tick_params(labelsize=plots.MIN_FONT_PT)
-    bar.set_label("branches fuzzy-PI wins", fontsize=plots.LEGEND_FONT_PT)
+    bar.set_label("branches where fuzzy-PI wins", fontsize=plots.LEGEND_FONT_PT)
+    for k, text in enumerate(key):
+        fig.text(0.01, (bottom - 0.1 - LABEL_LINE_IN * 1.15 * (k + 0.5)) / height, text,
+                 fontsize=plots.MIN_FONT_PT, va="center")
     all6 = int((g.wins == 6).sum())
     fig.suptitle(f"Fuzzy-PI better than force-PI in all six branches at {all6} of "
                  f"{int(np.isfinite(g.wins).sum())} points (cell: branches won, mean "

@@ -322,8 +322,9 @@ def identification_figure(
     mo = _check_array("model", model, (n, 6))
     err = mo - th
 
+    # wspace leaves each error panel's label clear of the panel on its left.
     fig = new_figure((FIGURE_WIDTH_IN, 8.5), margins=(0.75, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
-                     wspace=0.22, hspace=0.28)
+                     wspace=0.3, hspace=0.28)
     outer = fig.add_gridspec(2, 3, **_grid_box(fig))
     for i in range(6):
         row, col = 2 * (i // 3), i % 3
@@ -341,7 +342,7 @@ def identification_figure(
         ax_e.plot(tt, err[:, i], color="tab:red", linewidth=0.9,
                   label="error: T–S model - theory")
         ax_e.axhline(0.0, color="0.5", linewidth=0.6)
-        ax_e.set_ylabel("error [N]")
+        ax_e.set_ylabel("err. [N]")  # short: the thin panel is lower than "error [N]"
         ax_e.grid(True, alpha=0.3)
         if row == 2:
             ax_e.set_xlabel("time t [s]")

@@ -126,16 +126,20 @@ def workspace_slices_figure(study: WorkspaceStudy, path: str | Path,
     Returns:
         The PNG path.
     """
-    from matplotlib.colors import LogNorm
+    from matplotlib.colors import LogNorm, Normalize
     from matplotlib.lines import Line2D
 
     ours, lit = study.ours, study.literal_relaxed
-    fig = new_figure((FIGURE_WIDTH_IN, 8.0), left=0.07, right=0.88, bottom=0.07, top=0.91,
+    fig = new_figure((FIGURE_WIDTH_IN, 8.0), left=0.07, right=0.86, bottom=0.07, top=0.91,
                      wspace=0.32, hspace=0.32)
     axes = fig.subplots(2, 3).ravel()
     conds = [s.map.condition[s.map.valid] for s in ours.slices]
-    finite = np.concatenate([c[np.isfinite(c)] for c in conds] + [np.ones(1)])
-    norm = LogNorm(vmin=max(1.0, float(finite.min())), vmax=max(2.0, float(finite.max())))
+    finite = np.concatenate([c[np.isfinite(c)] for c in conds])
+    # The colour bar spans the data drawn (cond >= 1 always; a flat map gets a 1 % band).
+    lo = float(finite.min()) if finite.size else 1.0
+    hi = float(finite.max()) if finite.size else 2.0
+    lo, hi = max(1.0, lo), max(hi, 1.01 * max(1.0, lo))
+    norm = LogNorm(vmin=lo, vmax=hi) if hi > 10 * lo else Normalize(vmin=lo, vmax=hi)
     handles: dict[str, Any] = {}
     im = None
     for ax, sl in zip(axes, ours.slices, strict=False):
@@ -169,8 +173,8 @@ def workspace_slices_figure(study: WorkspaceStudy, path: str | Path,
     for ax in spare:
         ax.axis("off")
     if im is not None:
-        cax = fig.add_axes((0.925, 0.15, 0.015, 0.7))
-        fig.colorbar(im, cax=cax, label="cond(J_H) [-], length-consistent")
+        cax = fig.add_axes((0.915, 0.15, 0.015, 0.7))
+        fig.colorbar(im, cax=cax, label="cond(J_H) [-]")  # length-consistent: the caption
     legend_ax = spare[0] if len(spare) else axes[-1]
     legend_ax.legend(handles=list(handles.values()), loc="center", fontsize=LEGEND_FONT_PT)
     fig.suptitle(title)
@@ -209,8 +213,9 @@ def workspace_maps_figure(study: WorkspaceStudy, path: str | Path,
             ("largest joint articulation [deg]",
              np.fmax(m.u_joint_angle_deg, m.s_joint_angle_deg), "viridis"),
         ]
-    fig = new_figure((FIGURE_WIDTH_IN, 7.5), left=0.07, right=0.97, bottom=0.08, top=0.9,
-                     wspace=0.38, hspace=0.35)
+    # wspace leaves each panel's y label clear of the colour bar of the panel on its left.
+    fig = new_figure((FIGURE_WIDTH_IN, 7.5), left=0.07, right=0.96, bottom=0.08, top=0.9,
+                     wspace=0.55, hspace=0.35)
     axes = fig.subplots(2, 3).ravel()
     for ax, (label, values, cmap) in zip(axes, panels, strict=True):
         v = np.where(m.valid, values, np.nan)
