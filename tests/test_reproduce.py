@@ -18,9 +18,11 @@ from pusupu.cli import main
 from pusupu.io import loads, read_manifest, sha256
 from pusupu.urdf import robot_fingerprint
 
-SECTIONS = ("Summary", "1. Trajectory and theoretical forces", "2. T–S fuzzy identification",
+SECTIONS = ("Findings", "Contents", "Glossary", "1. Trajectory and theoretical forces",
+            "2. T–S fuzzy identification",
             "3. Force/position hybrid control", "4. Delay and Smith predictor", "5. Animation",
-            "6. Workspace, conditioning and forces", "Wall time per stage")
+            "6. Workspace, conditioning and forces", "7. Where the paper's claim holds",
+            "8. Why redundant actuation needs force control", "Wall time per stage")
 
 
 @pytest.fixture(scope="module")
@@ -55,6 +57,7 @@ DRAWN: list = []
 def quick_report(tmp_path_factory, quick_rep):
     """The quick reproduction's report, written once by the CLI; its figures kept in DRAWN."""
     import pusupu.report.plots as plots
+    import pusupu.report.redundancy_plots as redundancy_plots
     import pusupu.report.workspace_plots as workspace_plots
 
     out = tmp_path_factory.mktemp("repro") / "report"
@@ -69,6 +72,13 @@ def quick_report(tmp_path_factory, quick_rep):
         mp.setattr(reproduction, "reproduce", lambda *a, **k: quick_rep)
         mp.setattr(plots, "_finish", keep)
         mp.setattr(workspace_plots, "_finish", keep)
+        save_png = redundancy_plots.save_png  # section 8's figure is saved without _finish
+
+        def keep_png(fig, path, dpi):
+            DRAWN.append((fig, path))
+            return save_png(fig, path, dpi)
+
+        mp.setattr(redundancy_plots, "save_png", keep_png)
         assert main(["reproduce", "--quick", "--out", str(out)]) == 0
     return out
 
@@ -282,11 +292,11 @@ def test_every_table_is_well_formed_in_markdown_and_html(quick_report):
         assert body and all(not is_head and n == head[1] for is_head, n in body), md_rows[0]
 
 
-def test_summary_is_a_list_figures_have_captions_and_docs_are_links(quick_report):
-    """Summary bullets are <li>; every figure has a distinct caption; docs/*.md are real links."""
+def test_findings_are_a_list_figures_have_captions_and_docs_are_links(quick_report):
+    """Findings are <li>; every figure has a distinct caption; docs/*.md link to pages here."""
     html = (quick_report / "index.html").read_text()
-    summary = html.split("<h2>Summary</h2>", 1)[1].split("<h2>", 1)[0]
-    assert summary.count("<li>") == 7 and "* " not in summary  # incl. "Why force control"
+    findings = html.split('<h2 id="findings">Findings</h2>', 1)[1].split("<h2", 1)[0]
+    assert findings.count("<li>") == 7 and "* " not in findings  # incl. "Why ... force control"
     page = _HTMLTables()
     page.feed(html)
     pngs = sorted(p.name for p in quick_report.glob("*.png"))
@@ -297,10 +307,58 @@ def test_summary_is_a_list_figures_have_captions_and_docs_are_links(quick_report
     assert {name for _, name in links} >= {"assumptions", "identification", "results",
                                             "workspace"}
     for href, name in links:
-        target = (quick_report / href).resolve()
-        assert target.is_file() and target.name == f"{name}.md", href
+        assert href == f"docs_{name}.html" and (quick_report / href).is_file(), href
     md = (quick_report / "report.md").read_text()
     assert not re.search(r"(?<![\[/])docs/[a-z_]+\.md(?![\]])", md), "a bare docs/ mention"
+
+
+def test_findings_give_this_runs_numbers(quick_report):
+    """The findings state this run's Table 1 count, slider error and section-8 ratio."""
+    md = (quick_report / "report.md").read_text()
+    findings = md.split("## Findings", 1)[1].split("## ", 1)[0]
+    data = json.loads((quick_report / "results.json").read_text())
+    better = sum(x > 0 for x in data["controllers"]["table1"]["signed_improvement"])
+    assert f"in {better} of 6 branches" in findings or (better == 6 and "holds here" in findings)
+    runs = data["controllers"]["runs"].values()
+    assert f"**Slider error {1e3 * max(r['max_position_error_m'] for r in runs):.2f} mm**" in (
+        findings)
+    assert "v / K_p" in findings and "(paper: all 6)" in findings
+
+
+def test_figures_and_tables_are_numbered_in_order(quick_report):
+    """Every figure's caption and every table's title carry consecutive numbers, 1 first."""
+    md = (quick_report / "report.md").read_text()
+    figures = [int(n) for n in re.findall(r"^\*\*Figure (\d+)\.\*\* \*", md, re.M)]
+    assert figures == list(range(1, len(list(quick_report.glob("*.png"))) + 1))
+    titles = [int(n) for n in re.findall(r"^\*\*Table (\d+)\.\*\* ", md, re.M)]
+    assert titles == list(range(1, len(_md_tables(md)) + 1))
+    assert "[[" not in md  # every number mark resolved
+    stages = _md_tables(md.split("## Wall time per stage", 1)[1])[0]
+    assert any(row.startswith("| report |") for row in stages)
+
+
+def test_every_image_has_a_descriptive_alt_text(quick_report):
+    """Each image's alt text describes the figure in words, never by its file name."""
+    page = _HTMLTables()
+    page.feed((quick_report / "index.html").read_text())
+    for f in page.figures:
+        alt, file = f["img"]["alt"], f["img"]["data-file"]
+        assert len(alt.split()) >= 6 and Path(file).stem not in alt and ".png" not in alt, alt
+
+
+def test_report_folder_is_self_contained(quick_report):
+    """Every relative link of index.html and of each docs page names a file of the folder."""
+    pages = [quick_report / "index.html", *sorted(quick_report.glob("docs_*.html"))]
+    assert len(pages) == 1 + len(list((Path(__file__).parents[1] / "docs").glob("*.md")))
+    for page in pages:
+        html = page.read_text()
+        for href in re.findall(r'href="([^"]+)"', html):
+            if href.startswith(("http://", "https://", "#", "data:")):
+                continue
+            target = href.split("#", 1)[0]
+            assert "/" not in target and (quick_report / target).is_file(), (page.name, href)
+        for anchor in re.findall(r'href="#([^"]+)"', html):
+            assert f'id="{anchor}"' in html, (page.name, anchor)
 
 
 def test_table1_improvements_are_signed(quick_report):
@@ -328,32 +386,70 @@ const body = document.body.getBoundingClientRect();
 return {body: body.width,
         images: [...document.querySelectorAll("figure img")].map(i => ({
             file: i.dataset.file, natural: i.naturalWidth, shown: i.getBoundingClientRect().width,
-            right: i.getBoundingClientRect().right})),
+            right: i.getBoundingClientRect().right, alt: i.alt})),
         tables: [...document.querySelectorAll("table")].map(t => ({
             right: t.getBoundingClientRect().right, width: t.scrollWidth})),
-        viewport: window.innerWidth};
+        toc: [...document.querySelectorAll("a[href^='#']")].map(
+            a => [a.getAttribute("href"), !!document.getElementById(a.hash.slice(1))]),
+        firstH2: document.querySelector("h2").textContent,
+        height: document.documentElement.scrollHeight,
+        viewport: [window.innerWidth, window.innerHeight]};
 """
+
+
+def set_viewport(driver, width: int = 1400, height: int = 900) -> None:
+    """The page's viewport (not the window, which has browser chrome) is width x height."""
+    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                           {"width": width, "height": height, "deviceScaleFactor": 1,
+                            "mobile": False})
+
+
+def _page_in_chromium(folder: Path, profile: Path) -> tuple[dict, list[str], dict]:
+    """PAGE_JS and the console errors of ``folder``'s index.html, and its first docs page."""
+    from test_viewer import start_chromium
+
+    driver = start_chromium(profile, page_load_strategy="normal")
+    try:
+        set_viewport(driver)
+        driver.get((folder / "index.html").resolve().as_uri())
+        page = driver.execute_script(PAGE_JS)
+        errors = [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+        driver.find_element("css selector", "a[href^='docs_']").click()
+        doc = driver.execute_script("return {url: location.href, h1: document.querySelector("
+                                    "'h1') && document.querySelector('h1').textContent};")
+    finally:
+        driver.quit()
+    return page, errors, doc
 
 
 @pytest.mark.browser
 def test_report_page_in_the_browser(quick_report, tmp_path):
-    """At 1400x900 every figure is drawn 1:1 (never shrunk) and every table fits the page."""
-    from test_viewer import start_chromium
-
-    driver = start_chromium(tmp_path / "chromium", page_load_strategy="normal")
-    try:
-        driver.get((quick_report / "index.html").resolve().as_uri())
-        page = driver.execute_script(PAGE_JS)
-        errors = [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
-    finally:
-        driver.quit()
-    assert page["viewport"] >= 1390
+    """At a 1400x900 viewport every figure is drawn 1:1 and every table fits; TOC links resolve."""
+    page, errors, doc = _page_in_chromium(quick_report, tmp_path / "chromium")
+    assert page["viewport"] == [1400, 900]
+    assert page["firstH2"] == "Findings"
     assert len(page["images"]) == len(list(quick_report.glob("*.png")))
     for img in page["images"]:
         assert img["natural"] > 0 and img["shown"] == pytest.approx(img["natural"], abs=1), img
-        assert img["right"] <= page["viewport"], img
+        assert img["right"] <= page["viewport"][0], img
+        assert img["alt"] and Path(img["file"]).stem not in img["alt"], img
     for table in page["tables"]:
-        assert table["right"] <= page["viewport"] and table["width"] <= page["body"] + 1, table
+        assert table["right"] <= page["viewport"][0] and table["width"] <= page["body"] + 1, table
+    assert len(page["toc"]) >= 11 and all(ok for _, ok in page["toc"]), page["toc"]
+    assert doc["url"].startswith(quick_report.resolve().as_uri()) and doc["h1"], doc
+    assert errors == []
+
+
+@pytest.mark.browser
+def test_moved_report_folder_renders(quick_report, tmp_path):
+    """A copy of the report folder elsewhere shows its figures and opens its own docs pages."""
+    import shutil
+
+    moved = shutil.copytree(quick_report, tmp_path / "elsewhere" / "copied report")
+    page, errors, doc = _page_in_chromium(moved, tmp_path / "chromium")
+    assert all(img["natural"] > 0 for img in page["images"]) and page["images"]
+    assert all(ok for _, ok in page["toc"])
+    assert doc["url"].startswith(moved.resolve().as_uri()) and doc["h1"], doc
     assert errors == []
 
 

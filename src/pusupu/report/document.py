@@ -9,9 +9,12 @@ as a whole, so an interrupted run leaves the previous report as it was.
 
 from __future__ import annotations
 
+import re
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+import numpy as np
 
 from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
@@ -28,6 +31,7 @@ from .figures import (
     SMITH_FIGURES,
     TRAJECTORY_FIGURES,
     WORKSPACE_FIGURES,
+    alt_text,
     caption,
     claim_figures,
     comparison_figures,
@@ -37,12 +41,34 @@ from .figures import (
     trajectory_figures,
     workspace_figures,
 )
-from .render import link_docs, report_html
+from .render import doc_pages, heading_slug, link_docs, report_html, write_docs
 
 #: How to read Table 1's improvement columns (printed under it).
-TABLE1_NOTE = ("Improvement = (E_P - E_T) / E_P: positive where the fuzzy-PI controller has the "
-               "smaller error, negative where it is worse (-100 % = twice the force-PI error); "
-               "the paper's is its Q_P (Eq. (48)), all positive.")
+TABLE1_NOTE = ("Improvement = (E_P - E_T) / E_P: positive where fuzzy-PI has the smaller error, "
+               "negative where it is worse (-100 % = twice the force-PI error); the paper's is "
+               "its Q_P (Eq. (48)), all positive.")
+#: The names used in every figure, table and sentence of the report (printed as its glossary).
+GLOSSARY = (
+    ("fuzzy-PI", "the paper's controller: branch 6 force-controlled by a PI whose feedback is "
+                 "the T–S fuzzy model's estimate of the branch-6 force at the measured pose "
+                 "(the paper's \"PI with T–S model feedback\")"),
+    ("force-PI", "the paper's comparison: the same PI with the measured branch-6 force as "
+                 "feedback (the paper's \"traditional PI\")"),
+    ("E_T, E_P", "mean absolute driving-force error, actual minus theoretical, of one branch "
+                 "over a run [N]: E_T with fuzzy-PI, E_P with force-PI (the paper's names)"),
+    ("improvement", "(E_P - E_T) / E_P, signed: positive where fuzzy-PI has the smaller error "
+                    "(the paper's Q_P, Eq. (48), is its absolute value)"),
+    ("theoretical force", "Kane's minimum-norm driving forces u* for the desired motion "
+                          "(Sect. 2); the feed-forward of both controllers"),
+    ("n, internal force", "n spans the null space of the actuation map: forces along n move "
+                          "nothing; the internal force is n^T F"),
+    ("position, internal-force", "section 8's other controllers: all six branches "
+                                 "position-servoed, and the same with a PI on the internal "
+                                 "force n^T F applied only along n"),
+    ("slider error", "the largest |slider position - reference| of branches 1-5"),
+)
+#: Marks a figure or table number in the Markdown while it is put together (:func:`_number`).
+_MARK = re.compile(r"\[\[(F|T|R):([\w.\-]+)\]\]")
 #: Motion magnification of the report's animation (the reference moves +-15 mm; the page's
 #: legend and section 5 state it).
 ANIMATION_MAGNIFY = 4.0
@@ -52,12 +78,44 @@ REPORT_STAGES = ("animation", "report")
 REPORT_FILES = ("report.md", "index.html", "results.json", "animation.html", "ts_models.npz",
                 *(f"{c}.npz" for c in CONTROLLERS), *TRAJECTORY_FIGURES, *IDENTIFICATION_FIGURES,
                 *COMPARISON_FIGURES, *SMITH_FIGURES, *WORKSPACE_FIGURES, *CLAIM_FIGURES,
-                *REDUNDANCY_FIGURES)
+                *REDUNDANCY_FIGURES, *doc_pages())
 
 
 def _images(paths: list[Path]) -> str:
-    """Each figure as an image with its caption on the next line (one paragraph: a figure)."""
-    return "\n\n".join(f"![{p.stem}]({p.name})\n*{caption(p)}*" for p in paths)
+    """Each figure as an image with its number and caption on the next line (a paragraph)."""
+    return "\n\n".join(f"![{alt_text(p)}]({p.name})\n[[F:{p.stem}]] *{caption(p)}*"
+                       for p in paths)
+
+
+def _table(key: str, text: str, table: str) -> str:
+    """A Markdown table with its number and caption on the line above."""
+    return f"[[T:{key}]] {text}\n\n{table}"
+
+
+def _ref(key: str) -> str:
+    """A reference to the figure (by file stem) or table (by key) ``key``: "Table 3"."""
+    return f"[[R:{key}]]"
+
+
+def _number(md: str) -> str:
+    """Number the figures and tables in order of appearance; resolve the references to them."""
+    numbers: dict[str, str] = {}
+    count = {"F": 0, "T": 0}
+    for kind, key in ((m.group(1), m.group(2)) for m in _MARK.finditer(md)):
+        if kind in count and key not in numbers:
+            count[kind] += 1
+            numbers[key] = f"{'Figure' if kind == 'F' else 'Table'} {count[kind]}"
+
+    def sub(m: re.Match[str]) -> str:
+        label = numbers[m.group(2)]
+        return label if m.group(1) == "R" else f"**{label}.**"
+
+    return _MARK.sub(sub, md)
+
+
+def _anchor(title: str) -> str:
+    """A link to the section ``title`` of the report."""
+    return f"[section {title.split('.')[0]}](#{heading_slug(title)})"
 
 
 def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
@@ -92,9 +150,12 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          "Reference trajectory: 7 s, 1400 samples (the paper's m = 1400), rest to rest, all "
          "five DOF (see docs/assumptions.md). Kane's method (Sect. 2) against the Pinocchio "
          "closed-loop reference (null space of the loop Jacobian), on both trajectories and on "
-         "seeded random states around home:\n\n" + dyn.table() + "\n\n" + mujoco_text
+         "seeded random states around home (" + _ref("dynamics") + "):\n\n"
+         + _table("dynamics", "Kane's method against the Pinocchio closed-loop reference: "
+                  "force range, largest relative difference and closure residual per set of "
+                  "states.", dyn.table()) + "\n\n" + mujoco_text
          + "\n\n" + _images(trajectory_figures(ident, out))),
-        ("2. T–S fuzzy identification (Fig. 9)",
+        ("2. T–S fuzzy identification (paper Fig. 9)",
          f"T–S model per branch (grid partition {tuple(rb.partitions)}, product t-norm, RLS "
          f"with alpha = 1e4, {ident.prior} prior), {rb.n_rules} rules stored, fitted in "
          f"{ident.fit_s:.3f} s. Three data sets, Kane forces at consistent rates and "
@@ -108,8 +169,9 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          "Baselines on the same data: an affine least-squares fit of each force on the pose, "
          "and the Kane force at rest F(q, 0, 0), the floor of any model that sees only the "
          "pose (its error is the part of the force due to the rates and accelerations). RMS "
-         "error per branch [N]:\n\n"
-         f"{ident.table()}\n\n"
+         f"error per branch [N] in {_ref('identification')}:\n\n"
+         + _table("identification", "RMS force error per branch [N] of the T–S models and "
+                  "the two baselines, on each data set.", ident.table()) + "\n\n"
          f"On the test set the T–S models' mean branch RMSE is "
          f"{err['ts']['test'].mean_rmse:.3f} N, the affine fit's "
          f"{err['affine']['test'].mean_rmse:.3f} N (T–S gain "
@@ -121,23 +183,31 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          "training set), the figure after it on a held-out test trajectory; the paper shows "
          "Fig. 9 only (no numbers).\n\n"
          + _images(fig_id)),
-        ("3. Force/position hybrid control (Figs. 10–12, Table 1)",
+        ("3. Force/position hybrid control (paper Figs. 10–12, Table 1)",
          f"Both controllers on the Pinocchio plant, 1 ms linearly implicit steps, "
-         f"{cmp.runs['fuzzy-pi'].t[-1]:.1f} s. Our Table 1 beside the paper's:\n\n"
-         f"{cmp.table1.table()}\n\n{TABLE1_NOTE} In our simulation the fuzzy-PI "
-         f"controller has the smaller "
+         f"{cmp.runs['fuzzy-pi'].t[-1]:.1f} s. {_ref('table1')} is our Table 1 beside the "
+         f"paper's:\n\n"
+         + _table("table1", "The paper's Table 1, ours beside it: E_T (fuzzy-PI) and E_P "
+                  "(force-PI) per branch, and the improvement.", cmp.table1.table())
+         + f"\n\n{TABLE1_NOTE} In our simulation fuzzy-PI has the smaller "
          f"force error in {cmp.fuzzy_better} of 6 branches; the paper reports fuzzy-PI better "
          f"in all six (Q_P 40–72 %). Max slider error of branches 1–5: "
          f"{1e3 * ms['fuzzy-pi'].max_position_error:.3f} mm (fuzzy-PI), "
          f"{1e3 * ms['force-pi'].max_position_error:.3f} mm (force-PI); paper Fig. 12b: "
          f"below 1.5 mm. Discussion in docs/results.md.\n\n" + _images(fig_cmp)),
-        ("4. Delay and Smith predictor (Figs. 13–14)",
+        ("4. Delay and Smith predictor (paper Figs. 13–14)",
          "Transport delay tau = 0.2 s in the branch-6 command (Fig. 8a), fuzzy-PI controller. "
          "Delay line holding the static command before t = 0 (the robot was at rest):\n\n"
-         f"{hold.table()}\n\nSame with the delay line starting at zero (Simulink's default, no "
-         f"branch-6 force for the first 0.2 s):\n\n{zero.table()}\n\n"
-         "Robustness of the predictor to its model's delay and gain:\n\n"
-         f"{robustness_table(smith.robustness)}\n\nThe predictor's branch-6 model (derived from "
+         + _table("delay_hold", "Delay 0.2 s, the delay line holding the static command: "
+                  "E per branch, peaks and slider error, with and without the predictor.",
+                  hold.table())
+         + "\n\nSame with the delay line starting at zero (Simulink's default, no "
+         "branch-6 force for the first 0.2 s):\n\n"
+         + _table("delay_zero", "Delay 0.2 s, the delay line starting at zero.", zero.table())
+         + "\n\nRobustness of the predictor to its model's delay and gain:\n\n"
+         + _table("robustness", "The Smith predictor with a wrong model delay or gain (delay "
+                  "line holding).", robustness_table(smith.robustness))
+         + f"\n\nThe predictor's branch-6 model (derived from "
          f"the actuator parameters) against a simulated 20 N step of the whole robot: RMS "
          f"mismatch {100 * check.rms_error:.1f} % of the step, largest "
          f"{100 * check.max_error:.1f} % (first milliseconds), final ratio "
@@ -159,7 +229,9 @@ def _workspace_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"{ws.wall_s:.2f} s ({ws.speed.get('classify_poses_per_s', 0.0):.0f} poses/s "
             f"classified, {ws.speed.get('dynamics_poses_per_s', 0.0):.0f} poses/s with the "
             f"force maps). Definitions and the design sweep: docs/workspace.md.\n\n"
-            + ws.table() + "\n\n" + _images(workspace_figures(ws, out)))
+            + _table("workspace", "Our layout's workspace beside the paper's literal layout "
+                     "(under our limits, and relaxed).", ws.table())
+            + "\n\n" + _images(workspace_figures(ws, out)))
 
 
 def _fit_sentence(label: str, E: tuple[float, ...] | list[float]) -> str:
@@ -185,7 +257,8 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             "force); the rest changes the platform's generalised force. Each run's error "
             "e(t) = F_actual - F_theory splits sample by sample into (n^T e) n and the rest; "
             "per branch, the mean absolute value of each part [N]:\n\n"
-            f"{t1.decomposition_table()}\n\n"
+            + _table("decomposition", "Each branch's E split into its part along n (the "
+                     "internal force) and the rest [N].", t1.decomposition_table()) + "\n\n"
             "The paper prints only E per branch. Modelling each branch's error as a common "
             "part c (the same in all six) plus an internal part u with the sign of n, the "
             "odd/even means give the larger part exactly and a lower bound of the smaller "
@@ -199,7 +272,9 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"{n_ok} completed) in {claim.wall_s:.1f} s. The full map is "
             "`pusupu sweep examples/claim_map.toml` (docs/results.md). Computed from the "
             "points:\n\n" + "\n".join(f"* {c}" for c in claim.conclusion()) + "\n\n"
-            + _images(claim_figures(claim, out)) + "\n\n" + claim.table())
+            + _images(claim_figures(claim, out)) + "\n\n"
+            + _table("claim_points", "Every point of the claim map's slice: its settings, "
+                     "the branches fuzzy-PI wins, mean E_T and E_P.", claim.table()))
 
 
 def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
@@ -228,49 +303,112 @@ def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             "all-position control; the paper's hybrid schemes, branch 6 force-controlled, "
             "keep it at their force loop's error. The full grid (more sizes and seeds, "
             "compliant screws): `pusupu redundancy`; discussion in docs/redundancy.md.\n\n"
-            + _images(redundancy_figures(red, out)) + "\n\n" + red.table())
+            + _images(redundancy_figures(red, out)) + "\n\n"
+            + _table("redundancy", "Internal force n^T F (peak, held at the end, RMS) and peak "
+                     "current per controller against the assembly-error size, with the peak's "
+                     "linear fit.", red.table()))
 
 
-def _summary(r: dict) -> str:
-    """Findings at a glance, every number from this run's results."""
-    dyn = max(v["max_rel_force_error"] for v in r["dynamics"].values())
+def _mean(xs: list[float]) -> float:
+    return float(sum(xs) / len(xs)) if xs else float("nan")
+
+
+def _findings(rep: Reproduction, r: dict, titles: dict[int, str]) -> list[str]:
+    """The report's findings, each with its reason and its numbers, all from this run.
+
+    Args:
+        rep: The reproduction (for the reference slider speed and the position gain).
+        r: Its results dict.
+        titles: The numbered sections' titles, by number (for the links to them).
+    """
+    def see(n: int) -> str:
+        return f" ({_anchor(titles[n])})" if n in titles else ""
+
     t1 = r["controllers"]["table1"]
-    better = sum(1 for x in t1["signed_improvement"] if x > 0)
+    gain = t1["signed_improvement"]
+    better = sum(1 for x in gain if x > 0)
+    paper = t1["paper"]
+    dec = t1["decomposition"]
+    it, ip = dec["internal_force_error_T_N"], dec["internal_force_error_P_N"]
+    ours = f" (our {_ref('table1')})" if 3 in titles else ""
+    if better < 6:
+        table1 = (f"**The paper's Table 1 comes out reversed**{ours}: fuzzy-PI has the "
+                  f"smaller force error in "
+                  f"{better} of 6 branches (paper: all 6), mean improvement "
+                  f"{100 * _mean(gain):+.0f} % (paper {_mean(paper['Q_P']):+.0f} %). The "
+                  "reason: fuzzy-PI's feedback is the T–S model of the force at the *measured "
+                  "pose*; with branches 1-5 holding the pose, that estimate follows the theory "
+                  "whatever branch 6 delivers, so the loop barely corrects branch 6's own "
+                  "error, which force-PI measures. The part of the error along n, which no pose "
+                  f"error shows, says so: {it:.2f} N with fuzzy-PI, {ip:.2f} N with "
+                  f"force-PI{see(7)}.")
+    else:
+        table1 = (f"**The paper's Table 1 holds here**{ours}: fuzzy-PI has the smaller "
+                  f"force error in all "
+                  f"6 branches, mean improvement {100 * _mean(gain):+.0f} % (paper "
+                  f"{_mean(paper['Q_P']):+.0f} %){see(3)}.")
+    ratios = [pe / e for key in ("E_T", "E_P") for pe, e in zip(paper[key], t1[key], strict=True)
+              if e > 0]
+    magnitude = (f"**The paper's errors are {min(ratios):.0f}-{max(ratios):.0f}x ours:** E_T "
+                 f"{min(t1['E_T']):.2f}-{max(t1['E_T']):.2f} N and E_P "
+                 f"{min(t1['E_P']):.2f}-{max(t1['E_P']):.2f} N here, "
+                 f"{min(paper['E_T']):.1f}-{max(paper['E_T']):.1f} N and "
+                 f"{min(paper['E_P']):.1f}-{max(paper['E_P']):.1f} N in the paper. Its plant "
+                 "(an ADAMS model whose friction, compliance and solver it does not give) and "
+                 "its trajectory are not ours, and its literal geometry is degenerate"
+                 f"{see(6)}; the claim map shows how much slider friction alone adds{see(7)}.")
+    conclusion = r["claim_map"]["conclusion"]
+    claim = ("**Where the paper's claim holds:** " + " ".join(conclusion[:2])
+             + (" A sensor bias misleads force-PI, which follows its sensor, and not fuzzy-PI, "
+                "whose T–S model reads no sensor." if any("sensor_bias" in c
+                                                         for c in conclusion[:2]) else "")
+             + (f" See {_anchor(titles[7])}." if 7 in titles else ""))
     runs = r["controllers"]["runs"]
     pos = 1e3 * max(m["max_position_error_m"] for m in runs.values())
-    hold, zero = r["delay"]["hold"], r["delay"]["zero"]
-    peak = {k: v["peak_internal_force_N"] for k, v in hold.items()}
-    zpeak = [v["peak_internal_force_N"] for v in zero.values()]
-    ident = r["identification"]
-    mean, test = ident["mean_rmse_N"], ident["rmse_N"]["ts"]["test"]
+    fuzzy = rep.controllers.runs["fuzzy-pi"]
+    speed = 1e3 * float(np.abs(np.gradient(fuzzy.slider_ref[:, :5], fuzzy.t, axis=0)).max())
+    kp = rep.robot.params.controller.position_kp
+    slider = (f"**Slider error {pos:.2f} mm** (paper: below 1.5 mm). Its cause is the P "
+              "position loop, which follows a moving reference with an error of about "
+              f"v / K_p: the reference's peak slider speed {speed:.1f} mm/s over K_p = "
+              f"{kp:g} 1/s is {speed / kp:.2f} mm. The paper's trajectory, and so its speed, is "
+              f"not given{see(3)}.")
+    zero = r["delay"]["zero"]
+    hold = r["delay"]["hold"]
+    zpeak = {k: v["peak_internal_force_N"] for k, v in zero.items()}
+    smith = next((k for k in zpeak if "Smith" in k), None)
+    delayed = next((k for k in zpeak if k != "no delay" and "Smith" not in k), None)
+    delay = (f"**Delay {rep.smith.delay:g} s:** with the delay line starting at zero, branch "
+             f"6 gives no force for the first {rep.smith.delay:g} s and the other five take "
+             f"its load: an internal-force peak of {zpeak.get(delayed, float('nan')):.0f} N, "
+             f"and {zpeak.get(smith, float('nan')):.0f} N with the Smith predictor "
+             f"(undelayed {zpeak.get('no delay', float('nan')):.0f} N). A dead time cannot be "
+             "predicted away: unlike the paper's Fig. 14, the predictor leaves the start-up "
+             "transient as it is. With the delay line holding the static command the peaks are "
+             + ", ".join(f"{v['peak_internal_force_N']:.1f} N ({k})" for k, v in hold.items())
+             + f"{see(4)}.")
     red = r["redundancy"]
     big = max(red["sizes_m"])
-    late = {c: [x["internal_late"] for x in red["runs"] if x["controller"] == c
-                and x["size"] == big] for c in red["controllers"]}
-    late_mean = {c: sum(v) / len(v) for c, v in late.items() if v}
-    return "\n".join([
-        f"* Kane's method and the Pinocchio constrained reference agree to {dyn:.1e} (relative) "
-        f"on both trajectories and on random states.",
-        f"* T–S identification (partition {tuple(ident['partitions'])}): test RMSE "
-        f"{mean['ts']['test']:.2f} N mean over the branches "
-        f"({min(test):.2f}-{max(test):.2f} N), affine least squares "
-        f"{mean['affine']['test']:.2f} N, Kane static floor {mean['static']['test']:.2f} N "
-        f"(T–S gain over affine {100 * ident['test_gain_over_affine']:.1f} %). The fuzzy-PI "
-        f"feedback is its branch 6: test RMSE {test[5]:.2f} N, "
-        f"{ident['reference_path_rmse_N']['ts'][5]:.2f} N on the reference path.",
-        f"* Table 1: the fuzzy-PI controller is better than the force-feedback PI in {better} of "
-        f"6 branches (paper: all 6). E_T {min(t1['E_T']):.2f}-{max(t1['E_T']):.2f} N, E_P "
-        f"{min(t1['E_P']):.2f}-{max(t1['E_P']):.2f} N (paper: 12.7-24.8 and 41.8-46.5 N).",
-        f"* Slider position error {pos:.2f} mm (paper: below 1.5 mm).",
-        f"* Delay 0.2 s, delay line starting at zero: start-up internal force "
-        f"{zpeak[1]:.0f} N without and {zpeak[2]:.0f} N with the Smith predictor (undelayed "
-        f"{zpeak[0]:.0f} N).",
-        "* Delay line holding the static command: internal-force peak "
-        + ", ".join(f"{peak[k]:.1f} N ({k})" for k in hold) + ".",
-        f"* Why force control: with {1e3 * big:g} mm assembly errors in the plant, all six "
-        f"sliders position-servoed hold {late_mean.get('position', float('nan')):.0f} N of "
-        f"internal force at the end, the hybrid force-PI "
-        f"{late_mean.get('force-pi', float('nan')):.1f} N (section 8)."])
+    late = {c: _mean([x["internal_late"] for x in red["runs"]
+                      if x["controller"] == c and x["size"] == big])
+            for c in red["controllers"]}
+    force_ctl = (f"**Why redundant actuation needs force control:** with {1e3 * big:g} mm "
+                 "random assembly errors, six position servos fight over the misfit and hold "
+                 f"{late.get('position', float('nan')):.0f} N of internal force at the end; "
+                 f"force-PI, whose branch 6 gives way to it, holds "
+                 f"{late.get('force-pi', float('nan')):.1f} N "
+                 f"({late.get('position', float('nan')) / late.get('force-pi', float('nan')):.0f}x "
+                 f"less){see(8)}.")
+    dyn = max(v["max_rel_force_error"] for v in r["dynamics"].values())
+    ident = r["identification"]
+    mean, test = ident["mean_rmse_N"], ident["rmse_N"]["ts"]["test"]
+    checks = (f"**Checks:** Kane's method and the Pinocchio constrained reference agree to "
+              f"{dyn:.1e} (relative){see(1)}; the T–S models' test RMSE is "
+              f"{mean['ts']['test']:.2f} N mean over the branches, the affine fit's "
+              f"{mean['affine']['test']:.2f} N, the static floor's "
+              f"{mean['static']['test']:.2f} N; fuzzy-PI's feedback (branch 6) "
+              f"{test[5]:.2f} N{see(2)}.")
+    return [table1, magnitude, claim, slider, delay, force_ctl, checks]
 
 
 def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproduction",
@@ -336,24 +474,38 @@ def _write(rep: Reproduction, folder: OutputFolder,
     if rep.notices:
         sections.append(("Notices raised during the run",
                          "\n".join(f"* {n}" for n in rep.notices)))
-    stage_s["report"] = 0.0
     m = rep.machine
-    stage_rows = "\n".join(f"| {k} | {v:.1f} |" for k, v in stage_s.items() if k != "report")
     head = (f"# pusupu: reproduction of the 6PUS-UPU paper\n\nGenerated "
             f"{time.strftime('%Y-%m-%d %H:%M:%S %Z')} by `pusupu reproduce"
             f"{' --quick' if rep.quick else ''}` (run `{folder.run_id}`, the run id of "
             f"results.json); every number below was computed by this run. "
             f"Machine: {m['platform']}, {m['cpus']} CPUs, Python {m['python']}, Pinocchio "
-            f"{m['pinocchio']}, NumPy {m['numpy']}.\n")
-    parts = [head, f"## Summary\n\n{_summary(results)}\n"]
+            f"{m['pinocchio']}, NumPy {m['numpy']}. The 3-D animation of the fuzzy-PI run: "
+            f"[animation.html](animation.html).\n")
+    titles = {int(t.split(".")[0]): t for t, _ in sections if t[:1].isdigit()}
+    findings = "\n".join(f"* {f}" for f in _findings(rep, results, titles))
+    glossary = "\n".join(f"* **{name}**: {text}." for name, text in GLOSSARY)
+    glossary = ("One name for each controller and each error, in every figure, table and "
+                "sentence below:\n\n" + glossary)
+    tail = ["Wall time per stage", "Paper values used for comparison"]
+    toc = "\n".join(f"* [{t}](#{heading_slug(t)})"
+                     for t in ["Glossary", *(t for t, _ in sections), *tail])
+    parts = [head, f"## Findings\n\n{findings}\n", f"## Contents\n\n{toc}\n",
+             f"## Glossary\n\n{glossary}\n"]
     parts += [f"## {t}\n\n{b}\n" for t, b in sections]
-    total_s = sum(v for k, v in stage_s.items() if k != "report")
-    parts.append(f"## Wall time per stage\n\n| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
-                 f"| all stages | {total_s:.1f} |\n")
+    written = write_docs(out)
+    # The report stage's own time up to this table (its HTML page is rendered after it).
+    stage_s["report"] = time.perf_counter() - t0
+    stage_rows = "\n".join(f"| {k} | {v:.1f} |" for k, v in stage_s.items())
+    parts.append("## Wall time per stage\n\n"
+                 + _table("stages", "Wall time of each stage of this run (the report stage up "
+                          "to writing this table; results.json has its whole time).",
+                          f"| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
+                          f"| all stages | {sum(stage_s.values()):.1f} |") + "\n")
     parts.append("## Paper values used for comparison\n\nTable 1: E_T "
                  f"{list(PAPER_TABLE1['E_T'])} N, E_P {list(PAPER_TABLE1['E_P'])} N, Q_P "
                  f"{list(PAPER_TABLE1['Q_P'])} %.\n")
-    md = link_docs("\n".join(parts), folder.final)
+    md = _number(link_docs("\n".join(parts)) if written else "\n".join(parts))
     (out / "report.md").write_text(md, encoding="utf-8")
     (out / "index.html").write_text(report_html(md, out), encoding="utf-8")
     stage_s["report"] = time.perf_counter() - t0

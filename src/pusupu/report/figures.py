@@ -35,47 +35,84 @@ FIGURE_FILES = {
 }
 #: The caption of each figure in the report (what it shows and how to read it).
 FIGURE_CAPTIONS = {
-    "fig7": "Fig. 7 analogue. The desired (reference) trajectory every run follows: the five "
-            "pose components against time and the platform centre's path, rest to rest.",
-    "fig9": "Fig. 9 analogue, on the training path. The T–S models (blue) against the Kane "
-            "forces (dashed) on the reference trajectory, which is part of the training set; "
-            "the thin panels are the error, model minus theory.",
-    "fig9_test": "Fig. 9 on held-out data. The same models on a test trajectory, never used "
-                 "to fit or to choose anything: the honest error of the identification.",
-    "fig10": "Fig. 10 analogue. The actual driving force of both controllers against the "
-             "theoretical force (dashed), one panel per branch; branch 6 is force "
+    "fig7": "Analogue of the paper's Fig. 7. The desired (reference) trajectory every run follows:"
+            " the five pose components against time and the platform centre's path, rest to rest.",
+    "fig9": "Analogue of the paper's Fig. 9, on the training path. The T–S models (blue) against "
+            "the Kane forces (dashed) on the reference trajectory, which is part of the training "
+            "set; the thin panels are the error, model minus theory.",
+    "fig9_test": "The paper's Fig. 9 on held-out data. The same models on a test trajectory, never"
+                 " used to fit or to choose anything: the honest error of the identification.",
+    "fig10": "Analogue of the paper's Fig. 10. The actual driving force of both controllers "
+             "against the theoretical force (dashed), one panel per branch; branch 6 is force "
              "controlled, branches 1-5 position controlled.",
-    "fig11": "Fig. 11 analogue. The driving-force error, actual minus theory; each panel's "
-             "coloured numbers are the runs' mean absolute errors E (Table 1).",
-    "fig12": "Fig. 12 analogue. The slider positions of the five position branches against "
-             "their references (dotted), and their errors.",
-    "fig13": "Fig. 13 analogue. Driving forces with the transport delay in branch 6 and no "
-             "predictor.",
-    "fig14": "Fig. 14 analogue. The same delay with the Smith predictor. It looks like Fig. 13 "
-             "when the delay line starts at zero: dead time cannot be predicted away, so the "
-             "start-up transient stays (the tables above give both runs' peaks).",
-    "internal_delay": "No paper figure. The internal-force component n^T F of each delay "
-                      "scenario, the delay line holding the static command (its title says "
-                      "which); the theoretical forces have none (zero).",
+    "fig11": "Analogue of the paper's Fig. 11. The driving-force error, actual minus theory; each "
+             "panel's coloured numbers are the runs' mean absolute errors E (as in the paper's "
+             "Table 1).",
+    "fig12": "Analogue of the paper's Fig. 12. The slider positions of the five position branches "
+             "against their references (dotted), and their errors.",
+    "fig13": "Analogue of the paper's Fig. 13. Driving forces with the transport delay in branch 6"
+             " and no predictor.",
+    "fig14": "Analogue of the paper's Fig. 14. The same delay with the Smith predictor. It looks "
+             "like the figure above when the delay line starts at zero: dead time cannot be "
+             "predicted away, so the start-up transient stays (the tables above give both runs' "
+             "peaks).",
+    "internal_delay": "No paper figure. The internal-force component n^T F of each delay scenario,"
+                      " the delay line holding the static command (its title says which); the "
+                      "theoretical forces have none (zero).",
     "run_forces": "Actual against theoretical driving forces.",
     "run_force_error": "Driving-force error, actual minus theory.",
     "run_sliders": "Slider positions and their errors.",
-    "workspace_slices": "Workspace slices: cond(J_H) inside the workspace, the binding limit "
-                        "outside, the paper's literal layout outlined in red, the reference "
-                        "trajectory in black.",
-    "workspace_maps": "Conditioning, singularity distance, forces and internal-force range on "
-                      "the home-height slice.",
-    "workspace_volume": "The constant-orientation workspace in 3-D and its cross-section "
-                        "area against height, ours beside the literal layout.",
-    "claim_map": "No paper figure. Where the paper's claim holds, on the fixed slice: in how "
-                 "many of the six branches fuzzy-PI has the smaller force error at each point "
-                 "(green, 6/6: Table 1's claim), and the mean improvement (E_P - E_T) / E_P.",
-    "redundancy": "No paper figure: why redundant actuation needs force control. Internal "
-                  "force |n^T F| against the size of random assembly errors of the plant, per "
-                  "controller (filled: held at the end, mean of the last tenth; open: peak, "
-                  "start-up included), drives saturating at their current limit; rigid and "
-                  "compliant transmissions. All-position control grows with the misfit; the "
-                  "hybrid schemes stay at their force loop's error.",
+    "workspace_slices": "Workspace slices: cond(J_H) (length-consistent) inside the workspace, the"
+                        " binding limit outside, the paper's literal layout outlined in red, the "
+                        "reference trajectory in black.",
+    "workspace_maps": "Conditioning, singularity distance, forces and internal-force range on the "
+                      "home-height slice.",
+    "workspace_volume": "The constant-orientation workspace in 3-D and its cross-section area "
+                        "against height, ours beside the literal layout.",
+    "claim_map": "No paper figure. Where the paper's claim holds, on the fixed slice: in how many "
+                 "of the six branches fuzzy-PI has the smaller force error at each point (green, "
+                 "6/6: the paper's Table 1 claim), and the mean improvement (E_P - E_T) / E_P. "
+                 "The key under the map defines its short labels.",
+    "redundancy": "No paper figure: why redundant actuation needs force control. Internal force "
+                  "|n^T F| against the size of random assembly errors of the plant, per controller"
+                  " (filled: held at the end, mean of the last tenth; open: peak, start-up "
+                  "included), drives saturating at their current limit; rigid and compliant "
+                  "transmissions. All-position control grows with the misfit; the hybrid schemes "
+                  "stay at their force loop's error.",
+}
+#: What each figure shows, for a reader who cannot see it (the image's alt text).
+FIGURE_ALT = {
+    "fig7": "Five plots of the reference pose components x, y, z, alpha, beta against time, "
+            "and the platform centre's path in space",
+    "fig9": "Six panels, one per branch, of the T–S model force over the Kane force against "
+            "time on the training path, each with a thin panel of their difference",
+    "fig9_test": "The same six panels of model and Kane force on a held-out test trajectory",
+    "fig10": "Six panels, one per branch, of the actual driving force of fuzzy-PI and force-PI "
+             "against the theoretical force over time",
+    "fig11": "Six panels of the driving-force error, actual minus theory, of both controllers "
+             "over time, with each run's mean absolute error",
+    "fig12": "Slider positions of branches 1 to 5 against their references over time, and "
+             "their position errors",
+    "fig13": "Six panels of driving force over time with a 0.2 s delay in branch 6 and no "
+             "predictor, showing the start-up transient",
+    "fig14": "Six panels of driving force over time with the delay and the Smith predictor, "
+             "the start-up transient unchanged",
+    "internal_delay": "Internal force n^T F against time for each delay scenario",
+    "run_forces": "Six panels of the actual against the theoretical driving force over time",
+    "run_force_error": "Six panels of the driving-force error over time",
+    "run_sliders": "Slider positions against their references over time, and their errors",
+    "workspace_slices": "Five heat maps of the condition number over workspace slices, the "
+                        "excluded cells coloured by their binding limit, the literal layout "
+                        "outlined in red",
+    "workspace_maps": "Six heat maps on the home-height slice: condition number, singularity "
+                      "distance, static and peak forces, internal-force range, joint "
+                      "articulation",
+    "workspace_volume": "The constant-orientation workspace drawn in 3-D and its cross-section "
+                        "area against height, for our layout and the literal one",
+    "claim_map": "Heat map of the branches, out of six, where fuzzy-PI has the smaller error "
+                 "at each claim-map point, with the mean improvement in each cell",
+    "redundancy": "Internal force against assembly-error size for each controller, rigid and "
+                  "compliant transmissions",
 }
 #: The files each figure function writes (checked against an output folder before a run).
 TRAJECTORY_FIGURES = (FIGURE_FILES["fig7"],)
@@ -96,6 +133,15 @@ def caption(path: Path | str) -> str:
         if file == name:
             return FIGURE_CAPTIONS[key]
     return Path(path).stem
+
+
+def alt_text(path: Path | str) -> str:
+    """What the figure file ``path`` of :data:`FIGURE_FILES` shows (its alt text)."""
+    name = Path(path).name
+    for key, file in FIGURE_FILES.items():
+        if file == name:
+            return FIGURE_ALT[key]
+    return f"Figure {Path(path).stem.replace('_', ' ')}"
 
 
 def trajectory_figures(study: IdentificationStudy, out: Path) -> list[Path]:

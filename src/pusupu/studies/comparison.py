@@ -26,9 +26,10 @@ from ..simulation.settings import as_settings
 #: The two controllers of Table 1, in the order the paper's figures show them (a, b).
 CONTROLLERS = ("force-pi", "fuzzy-pi")
 
-#: How the paper names them (Figs. 10, 11 captions): one source for every legend and table.
-CONTROLLER_LABELS = {"force-pi": "traditional PI, force feedback",
-                     "fuzzy-pi": "PI with T-S model feedback",
+#: The report's name of each, then the paper's (Figs. 10, 11 captions): one source for every
+#: legend and table.
+CONTROLLER_LABELS = {"force-pi": "force-PI (traditional PI, force feedback)",
+                     "fuzzy-pi": "fuzzy-PI (PI, T–S model feedback)",
                      "feedforward": "feed-forward only (no PI)"}
 
 
