@@ -2,17 +2,17 @@
 
 Accepted keys (other keys, such as ``settings``, are ignored and never unpickled):
 
-==================== ========= =========================================================
-key                  shape     meaning
-==================== ========= =========================================================
-``t``                (N,)      sample times [s], strictly increasing, N >= 2
-``pose_actual``      (N, 5)    drawn poses (x, y, z [m], alpha, beta [rad]); preferred
-``pose``             (N, 5)    used when ``pose_actual`` is absent
-``forces_actual``    (N, 6)    optional: actual driving forces of the six sliders [N]
-``forces_theory``    (N, 6)    optional: theoretical driving forces [N]
-``robot_fingerprint`` ()       :func:`robot_fingerprint` of the simulated robot (a string);
-                               a string under ``robot`` is read when this key is absent
-==================== ========= =========================================================
+===================== ========= =========================================================
+key                   shape     meaning
+===================== ========= =========================================================
+``t``                 (N,)      sample times [s], strictly increasing, N >= 2
+``pose_actual``       (N, 5)    drawn poses (x, y, z [m], alpha, beta [rad]); preferred
+``pose``              (N, 5)    used when ``pose_actual`` is absent
+``forces_actual``     (N, 6)    optional: actual driving forces of the six sliders [N]
+``forces_theory``     (N, 6)    optional: theoretical driving forces [N]
+``robot_fingerprint`` ()        :func:`robot_fingerprint` of the simulated robot (a string);
+                                a string under ``robot`` is read when this key is absent
+===================== ========= =========================================================
 
 Result writers should store ``robot_fingerprint=robot_fingerprint(robot)`` so that a file is
 never drawn on a robot it was not simulated with.
