@@ -397,16 +397,9 @@ return {body: body.width,
 """
 
 
-def set_viewport(driver, width: int = 1400, height: int = 900) -> None:
-    """The page's viewport (not the window, which has browser chrome) is width x height."""
-    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
-                           {"width": width, "height": height, "deviceScaleFactor": 1,
-                            "mobile": False})
-
-
 def _page_in_chromium(folder: Path, profile: Path) -> tuple[dict, list[str], dict]:
     """PAGE_JS and the console errors of ``folder``'s index.html, and its first docs page."""
-    from test_viewer import start_chromium
+    from test_viewer import set_viewport, start_chromium
 
     driver = start_chromium(profile, page_load_strategy="normal")
     try:

@@ -33,11 +33,16 @@ from pusupu.visualization import (
     serve,
 )
 from pusupu.visualization.animation import (
+    ARROW_FULL_WIDTH_LENGTH,
     ARROW_MAX_LENGTH,
+    COLOR_STOPS,
+    DEVIATION_STOPS,
+    FORCE_BRANCH,
     FORCES_NODE,
     GRAVITY_NODE,
     ROBOT_NODE,
     TRACE_NODE,
+    magnitude_colors,
 )
 from pusupu.visualization.static_html import COMMANDS_VAR
 
@@ -52,6 +57,7 @@ CHROMIUM_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-back
                   "--no-first-run", "--disable-component-update", "--disable-sync",
                   "--disable-quic", "--enable-unsafe-swiftshader", "--window-size=1400,900")
 DIFF_LEVEL = 40  # [0-765] summed RGB difference that counts a pixel as changed
+MIN_COLOUR_DISTANCE = 0.25  # [-] RGB (0-1) distance of an arrow colour from any robot colour
 
 
 def synthetic_forces(t: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -184,6 +190,53 @@ def test_deviation_arrows_have_their_own_scale(reference, forces, commands):
              and c["property"] == "visible" and c["path"].startswith(f"/meshcat/{FORCES_NODE}/")}
     assert shown == {f"/meshcat/{FORCES_NODE}/deviation": True,
                      f"/meshcat/{FORCES_NODE}/total": False}
+
+
+def test_arrow_colours_are_none_of_the_robots():
+    """Every colour of both arrow maps is at least MIN_COLOUR_DISTANCE from each robot colour."""
+    from pusupu.urdf import _MATERIALS
+
+    robot_rgb = np.array([rgba[:3] for rgba in _MATERIALS.values()])
+    for stops in (COLOR_STOPS, DEVIATION_STOPS):
+        arrows = magnitude_colors(np.linspace(0.0, 1.0, 41), stops)
+        distance = np.linalg.norm(arrows[:, None, :] - robot_rgb[None, :, :], axis=2)
+        assert distance.min() >= MIN_COLOUR_DISTANCE, (stops, distance.min())
+
+
+def test_zero_force_draws_no_arrow(robot, reference):
+    """An arrow of zero force is scaled to a point (no disc); a long one has its full width."""
+    n = 40
+    actual = np.zeros((n, 6))
+    actual[:, 0] = np.linspace(0.0, 100.0, n)  # branch 1 ramps from zero; the others stay zero
+    anim = animate(robot, reference.t[:n], reference.pose[:n], actual, actual, fps=FPS)
+    commands = [c.lower() for c in anim.commands]
+    for i, full in ((0, True), (3, False)):
+        _, scale = _track(commands, f"/meshcat/{FORCES_NODE}/total/actual/slider_{i + 1}"
+                          "/<object>", ".scale")
+        assert np.all(scale[:, 0] <= 1.0) and np.all(scale[:, 0] == scale[:, 1])
+        if full:
+            assert scale[0, 0] < 1e-3 and scale[-1, 0] == 1.0  # zero first, the largest last
+            z = np.abs(scale[:, 2])
+            short = (z < ARROW_FULL_WIDTH_LENGTH) & (z > 1e-3)  # the zero frame is clamped
+            np.testing.assert_allclose(scale[short, 0], z[short] / ARROW_FULL_WIDTH_LENGTH,
+                                       rtol=1e-5)
+        else:
+            assert np.all(scale[:, 0] < 1e-3), "a zero force must not show a disc"
+
+
+def test_page_names_the_run_and_controller_and_has_a_clock_and_branch_numbers(robot,
+                                                                               reference,
+                                                                               tmp_path):
+    """The exported page states its run and controller, a time readout and six branch labels."""
+    path = tmp_path / "named.html"
+    export_html(robot, reference.t[:30], reference.pose[:30], path=path, run="run-42.npz",
+                controller="force-PI")
+    page = path.read_text(encoding="utf-8")
+    assert "run: run-42.npz" in page and "controller: force-PI" in page
+    assert 'id="pusupu-time"' in page
+    labels = re.findall(r'data-branch="(\d)">([^<]+)<', page)
+    assert [int(b) for b, _ in labels] == list(range(1, 7))
+    assert dict(labels)[str(FORCE_BRANCH)] == f"{FORCE_BRANCH} force"
 
 
 def test_scene_cues_axes_hidden_gravity_and_path_on_top(commands):
@@ -459,6 +512,59 @@ def start_chromium(user_data_dir: Path, page_load_strategy: str = "none"):
     driver = webdriver.Chrome(service=Service(str(CHROMEDRIVER)), options=opts)
     driver.set_script_timeout(30)
     return driver
+
+
+def set_viewport(driver, width: int = 1400, height: int = 900) -> None:
+    """The page's viewport (not the window, which has browser chrome) is width x height."""
+    driver.execute_cdp_cmd("Emulation.setDeviceMetricsOverride",
+                           {"width": width, "height": height, "deviceScaleFactor": 1,
+                            "mobile": False})
+
+
+OVERLAY_JS = """
+viewer.animator.pause();
+viewer.animator.seek(arguments[0]);
+const done = arguments[arguments.length - 1];
+requestAnimationFrame(() => requestAnimationFrame(() => done({
+    clock: document.getElementById("pusupu-time").textContent,
+    viewport: [innerWidth, innerHeight],
+    legend: document.getElementById("pusupu-legend").getBoundingClientRect().bottom,
+    labels: [...document.querySelectorAll("[data-branch]")].map(e => {
+        const r = e.getBoundingClientRect();
+        return {text: e.textContent, force: e.classList.contains("force"),
+                x: r.left + r.width / 2, y: r.top + r.height / 2,
+                shown: getComputedStyle(e).display !== "none"};
+    })})));
+"""
+
+
+@pytest.mark.browser
+def test_browser_shows_the_simulated_time_and_a_number_at_each_rail(exported, reference,
+                                                                    tmp_path):
+    """At a 1400x900 viewport: the clock reads the frame's simulated time; six branch labels."""
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    info, _ = exported
+    driver = start_chromium(tmp_path / "chromium")
+    try:
+        set_viewport(driver)
+        driver.get(info.path.resolve().as_uri())
+        WebDriverWait(driver, 60).until(lambda d: d.execute_script(
+            "return window.pusupuReady === true"))
+        tau = 0.4 * info.duration_s
+        seen = driver.execute_async_script(OVERLAY_JS, tau)
+    finally:
+        driver.quit()
+    assert seen["viewport"] == [1400, 900]
+    assert seen["clock"] == f"{reference.t[0] + tau * TIME_SCALE:.3f} s"
+    labels = seen["labels"]
+    assert [lab["text"] for lab in labels] == [*map(str, range(1, 6)), f"{FORCE_BRANCH} force"]
+    assert [lab["force"] for lab in labels] == [False] * 5 + [True]
+    for lab in labels:
+        assert lab["shown"] and 0 < lab["x"] < 1400 and seen["legend"] < lab["y"] < 900, lab
+    xy = np.array([[lab["x"], lab["y"]] for lab in labels])
+    gaps = np.linalg.norm(xy[:, None] - xy[None], axis=2) + 1e9 * np.eye(6)
+    assert gaps.min() > 20, "two branch numbers drawn on top of each other"
 
 
 @pytest.fixture(scope="module")

@@ -611,15 +611,17 @@ def _view(args: argparse.Namespace) -> int:
     if args.result:
         r = load_result(args.result, robot, check_manifest=not args.force)
         data = (r.t, r.pose, r.forces_actual, r.forces_theory)
+        run, controller = Path(args.result).name, r.controller or ""
     else:
         name = args.trajectory or "reference"
         tr = (file_trajectory_data(load_trajectory(name, robot), robot)
               if is_trajectory_file(name) else desired_trajectory(robot, name))
         data = (tr.t, tr.pose, None, None)
+        run, controller = f"trajectory {name}", "none (the desired motion)"
     if args.html:
         info = export_html(robot, *data, fps=args.fps, time_scale=args.time_scale,
                            path=args.html, arrows=args.arrows, magnify=args.magnify,
-                           loop=args.loop)
+                           loop=args.loop, run=run, controller=controller)
         print(f"{info.path}: {info.size_bytes / 1e6:.2f} MB, {info.frames} frames, "
               f"{info.duration_s:.2f} s")
         return 0
@@ -629,7 +631,8 @@ def _view(args: argparse.Namespace) -> int:
     previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGTERM, signal.SIGHUP)}
     try:
         serve(robot, *data, fps=args.fps, time_scale=args.time_scale, host=args.host,
-              port=args.port, arrows=args.arrows, magnify=args.magnify, loop=args.loop)
+              port=args.port, arrows=args.arrows, magnify=args.magnify, loop=args.loop,
+              run=run, controller=controller)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
-from ..studies.comparison import CONTROLLERS
+from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
 from ..urdf import robot_fingerprint
@@ -450,7 +450,9 @@ def _write(rep: Reproduction, folder: OutputFolder,
     fuzzy = rep.controllers.runs["fuzzy-pi"]
     info = export_html(rep.robot, fuzzy.t, fuzzy.pose_actual, fuzzy.forces_actual,
                        fuzzy.forces_theory, fps=15.0 if rep.quick else 30.0,
-                       path=out / "animation.html", magnify=ANIMATION_MAGNIFY)
+                       path=out / "animation.html", magnify=ANIMATION_MAGNIFY,
+                       run=f"pusupu reproduce{' --quick' if rep.quick else ''} {folder.run_id}",
+                       controller=CONTROLLER_LABELS["fuzzy-pi"])
     results["animation"] = {"file": Path(info.path).name, "size_bytes": info.size_bytes,
                             "frames": info.frames, "duration_s": info.duration_s}
     stage_s["animation"] = time.perf_counter() - t0

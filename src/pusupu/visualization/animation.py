@@ -51,13 +51,22 @@ ARROW_MAX_LENGTH = 0.20  # [m] arrow of the largest force magnitude in the data 
 ARROW_RADIAL_OFFSET = 0.07  # [m] arrows stand this far outside the rail, clear of the slider
 ARROW_SIDE_OFFSET = 0.022  # [m] half gap between the actual and the theoretical arrow
 ARROW_MIN_SCALE = 1e-4  # [-] a zero force keeps a non-singular (invisible) arrow
+# [m] an arrow shorter than this is also thinner, in proportion: a short arrow is a small arrow
+# and a zero one a point (at full width its head would be a flat disc: the head is 0.3 of the
+# length but ~2 cm wide)
+ARROW_FULL_WIDTH_LENGTH = 0.08
+BRANCH_LABEL_OUT = 0.06  # [m] branch numbers stand this far outside the rail's top
+BRANCH_LABEL_UP = 0.03  # [m] and this far above it
+#: The force-controlled branch (1-based), marked in the view.
+FORCE_BRANCH = 6
 MAX_FRAMES = 100_000  # [-] guard against an fps/time-scale typo that would fill the memory
 
-#: Magnitude colour map stops (fraction of the largest force -> RGB): green, yellow, red
-#: (no blue: it would vanish into meshcat's blue background).
-COLOR_STOPS = ((0.0, (0.1, 0.8, 0.3)), (0.5, (1.0, 0.85, 0.1)), (1.0, (0.9, 0.1, 0.1)))
-#: Deviation colour map (fraction of the largest |actual - theory| -> RGB): white, orange, red.
-DEVIATION_STOPS = ((0.0, (0.97, 0.97, 0.97)), (0.5, (1.0, 0.6, 0.05)), (1.0, (0.8, 0.0, 0.0)))
+#: Magnitude colour map stops (fraction of the largest force -> RGB): light cyan to dark teal,
+#: no colour of the robot's (pusupu.urdf's grey, dark, blue, orange, green and red parts).
+COLOR_STOPS = ((0.0, (0.0, 0.9, 0.9)), (0.5, (0.0, 0.6, 0.62)), (1.0, (0.0, 0.35, 0.45)))
+#: Deviation colour map (fraction of the largest |actual - theory| -> RGB): yellow, pink, dark
+#: purple (none of the robot's colours either; tests/test_viewer.py checks the distances).
+DEVIATION_STOPS = ((0.0, (1.0, 0.95, 0.3)), (0.5, (0.95, 0.5, 0.8)), (1.0, (0.45, 0.0, 0.55)))
 #: Style of each arrow kind: (side offset sign, opacity, shaft radius [m], head radius [m]).
 FORCE_STYLE = {"actual": (-1.0, 1.0, 0.008, 0.02), "theory": (1.0, 0.45, 0.006, 0.016),
                "deviation": (0.0, 1.0, 0.009, 0.022)}
@@ -310,6 +319,9 @@ class RobotAnimation:
             meshcat's camera, which turns about its world origin, turns about it.
         camera_position: Camera position (world, unshifted) [m].
         bounds: The bounding box of the robot, arrows and path over the motion, (2, 3) [m].
+        t_start: Simulated time of the first frame [s].
+        branch_labels: Where the page writes each branch's number, (6, 3) world [m]: beside
+            the top of its rail.
     """
 
     commands: tuple[Any, ...] = field(repr=False)
@@ -331,6 +343,8 @@ class RobotAnimation:
     camera_target: np.ndarray = field(default_factory=lambda: np.zeros(3), repr=False)
     camera_position: np.ndarray = field(default_factory=lambda: np.ones(3), repr=False)
     bounds: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)), repr=False)
+    t_start: float = 0.0
+    branch_labels: np.ndarray = field(default_factory=lambda: np.zeros((6, 3)), repr=False)
 
     def send_to(self, vis: meshcat.Visualizer) -> None:
         """Draw the scene and load the animation in a live ``meshcat.Visualizer``."""
@@ -513,6 +527,10 @@ def animate(robot: Robot, t: np.ndarray, pose: np.ndarray,
     vis["/Axes"].set_property("visible", False)  # the world axes: z is up, gravity is drawn
     rec.send(LastSetAnimation(meshcat.commands.SetAnimation(anim, play=False, repetitions=1)))
     total = groups.get("total")
+    radial = robot.rail_xy / np.linalg.norm(robot.rail_xy, axis=1, keepdims=True)
+    rail_r = robot.params.geometry.frame_radius  # the drawn rails stand on the frame circle
+    labels = np.concatenate([(rail_r + BRANCH_LABEL_OUT) * radial,
+                             np.full((6, 1), BRANCH_LABEL_UP)], axis=1)
     return RobotAnimation(commands=tuple(rec.commands), animation=anim, frames=n,
                           duration=float(play[-1]), fps=float(fps),
                           time_scale=float(time_scale), sim_time=sim, body_nodes=body_nodes,
@@ -521,7 +539,7 @@ def animate(robot: Robot, t: np.ndarray, pose: np.ndarray,
                           force_kinds=tuple(forces), groups=groups, arrows=shown_first,
                           magnify=float(magnify), loop=bool(loop), autoplay=bool(autoplay),
                           camera_target=target, camera_position=position,
-                          bounds=np.stack([lo, hi]))
+                          bounds=np.stack([lo, hi]), t_start=float(t[0]), branch_labels=labels)
 
 
 def _draw_gravity(vis: Any, corner: np.ndarray, mg: Any) -> np.ndarray:
@@ -559,6 +577,7 @@ def _draw_group(vis: Any, anim: Any, robot: Robot, mode: str, forces: dict[str, 
         colors = magnitude_colors(np.abs(f) / biggest if biggest > 0 else np.zeros_like(f),
                                   stops)
         length = f * scale
+        width = np.clip(np.abs(length) / ARROW_FULL_WIDTH_LENGTH, ARROW_MIN_SCALE, 1.0)
         length = np.where(np.abs(length) < ARROW_MIN_SCALE,
                           np.where(length < 0, -ARROW_MIN_SCALE, ARROW_MIN_SCALE), length)
         sub = f"{FORCES_NODE}/{mode}" + ("" if kind == mode else f"/{kind}")
@@ -571,6 +590,7 @@ def _draw_group(vis: Any, anim: Any, robot: Robot, mode: str, forces: dict[str, 
             for k in range(keys.shape[0]):
                 frame = anim.at_frame(mesh, float(keys[k]))
                 frame.set_property("position", "vector3", base[k].tolist())
-                frame.set_property("scale", "vector3", [1.0, 1.0, float(length[k, i])])
+                w = float(width[k, i])
+                frame.set_property("scale", "vector3", [w, w, float(length[k, i])])
                 frame.set_property("material.color", "color", colors[k, i].tolist())
     return ArrowGroup(kinds=tuple(forces), max_value=biggest, scale=scale)

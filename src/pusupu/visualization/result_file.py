@@ -25,6 +25,7 @@ replaced an older one's files).
 
 from __future__ import annotations
 
+import json
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -173,6 +174,8 @@ class ResultSeries:
         forces_theory: Theoretical slider forces of shape (N, 6) [N], or ``None``.
         pose_key: The key the poses were read from (``pose_actual`` or ``pose``).
         fingerprint: The robot fingerprint stored in the file (``None`` if unchecked and absent).
+        controller: The controller its ``meta`` settings name (a SimulationResult's file), or
+            ``None``.
     """
 
     path: Path
@@ -182,6 +185,7 @@ class ResultSeries:
     forces_theory: np.ndarray | None = field(repr=False)
     pose_key: str
     fingerprint: str | None
+    controller: str | None = None
 
 
 def _as_text(value: np.ndarray) -> str | None:
@@ -191,6 +195,17 @@ def _as_text(value: np.ndarray) -> str | None:
     if isinstance(v, bytes):
         return v.decode("utf-8", "replace")
     return v if isinstance(v, str) else None
+
+
+def _controller(meta: np.ndarray) -> str | None:
+    """The controller named in a SimulationResult's JSON ``meta`` (None when it names none)."""
+    text = _as_text(meta)
+    try:
+        settings = json.loads(text).get("settings", {}) if text else {}
+    except (ValueError, AttributeError):
+        return None
+    value = settings.get("controller") if isinstance(settings, dict) else None
+    return value if isinstance(value, str) else None
 
 
 def load_result(path: str | Path, robot: Robot, check_robot: bool = True,
@@ -254,6 +269,7 @@ def load_result(path: str | Path, robot: Robot, check_robot: bool = True,
                     f"robot is {expected}); load the parameter file it was "
                     "simulated with", p, fp_key, expected, found)
         arrays = {k: get(k) for k in ("t", pose_key, *FORCE_KEYS) if k in keys}
+        controller = _controller(get("meta")) if "meta" in keys else None
     for k, a in arrays.items():
         if not np.issubdtype(a.dtype, np.number):
             raise ResultFileError(f"expected a numeric array, got dtype {a.dtype}", p, k)
@@ -263,4 +279,4 @@ def load_result(path: str | Path, robot: Robot, check_robot: bool = True,
     except InputError as exc:
         raise ResultFileError(str(exc), p) from exc
     return ResultSeries(path=p, t=t, pose=pose, forces_actual=fa, forces_theory=ft,
-                        pose_key=pose_key, fingerprint=found)
+                        pose_key=pose_key, fingerprint=found, controller=controller)

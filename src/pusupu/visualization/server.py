@@ -79,8 +79,8 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
           fps: float = 30.0, time_scale: float = 1.0, *, block: bool = True,
           open_browser: bool = False, out: TextIO | None = None,
           host: str = LOOPBACK, arrows: str = "deviation", magnify: float = 1.0,
-          loop: bool = False, title: str = "pusupu: 6PUS-UPU", port: int = DEFAULT_PORT
-          ) -> ViewerServer:
+          loop: bool = False, title: str = "pusupu: 6PUS-UPU", port: int = DEFAULT_PORT,
+          run: str = "", controller: str = "") -> ViewerServer:
     """Start a meshcat server on 127.0.0.1, print its URL and play the motion in it.
 
     Args:
@@ -103,6 +103,8 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
         title: Page title, also shown in the legend.
         port: The first port the web page tries (7000); a busy one is skipped for the next
             free one, and the URL printed names the port bound.
+        run: The run's name, shown on the page.
+        controller: The run's controller, shown on the page.
 
     Returns:
         The server handle (already closed when ``block`` is true).
@@ -116,7 +118,7 @@ def serve(robot: Robot, t: np.ndarray, pose: np.ndarray,
     meshcat = import_meshcat()
     anim = animate(robot, t, pose, forces_actual, forces_theory, fps=fps, time_scale=time_scale,
                    arrows=arrows, magnify=magnify, loop=loop)
-    srv = start(host, live_html(anim, title), port=port)
+    srv = start(host, live_html(anim, title, run=run, controller=controller), port=port)
     try:
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its own banner
             vis = meshcat.Visualizer(zmq_url=srv.zmq_url)

@@ -37,6 +37,7 @@ from .animation import (
     ARROW_MAX_LENGTH,
     COLOR_STOPS,
     DEVIATION_STOPS,
+    FORCE_BRANCH,
     FORCES_NODE,
     RobotAnimation,
     animate,
@@ -101,6 +102,26 @@ PLAYBACK_JS = """
     viewer.set_dirty();
   };
   window.pusupuLoop = function (on) { PUSUPU.loop = on; };
+  // Every drawn frame: the simulated time of the frame shown, and each branch's number beside
+  // its rail (the 3-D point projected with the viewer's camera: it follows zoom and orbit).
+  const clock = document.getElementById("pusupu-time");
+  const tags = [...document.querySelectorAll("[data-branch]")];
+  const node = viewer.scene_tree.find(["meshcat"]).object;
+  function overlay() {
+    const shown = anim.actions.reduce((m, a) => Math.max(m, a.time), 0);
+    clock.textContent = (PUSUPU.t0 + shown * PUSUPU.timeScale).toFixed(3) + " s";
+    const box = viewer.renderer.domElement.getBoundingClientRect();
+    tags.forEach((tag, i) => {
+      const v = viewer.camera.position.clone().set(...PUSUPU.branchLabels[i]);
+      v.applyMatrix4(node.matrixWorld).project(viewer.camera);
+      const visible = v.z < 1;
+      tag.style.display = visible ? "block" : "none";
+      tag.style.left = (box.left + (v.x + 1) / 2 * box.width) + "px";
+      tag.style.top = (box.top + (1 - v.y) / 2 * box.height) + "px";
+    });
+    requestAnimationFrame(overlay);
+  }
+  requestAnimationFrame(overlay);
 })();
 """
 
@@ -117,10 +138,16 @@ body {{ margin: 0; }}
 #pusupu-legend label {{ cursor: pointer; margin-right: 0.8em; }}
 .swatch {{ display: inline-block; width: 4.5em; height: 0.7em; vertical-align: middle;
   border: 1px solid #888; }}
+#pusupu-time {{ font-weight: bold; font-variant-numeric: tabular-nums; }}
+.pusupu-branch {{ position: absolute; transform: translate(-50%, -50%); pointer-events: none;
+  font: bold 15px/1 sans-serif; color: #fff; background: #333; border-radius: 3px;
+  padding: 2px 5px; }}
+.pusupu-branch.force {{ background: #6a1b9a; }}
 </style></head>
 <body>
 <div id="meshcat-pane"></div>
 <div id="pusupu-legend">{legend}</div>
+{branches}
 {viewer_script}
 <script>
 var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
@@ -180,11 +207,26 @@ def _gradient(stops: tuple) -> str:
     return f'<span class="swatch" style="background: linear-gradient(to right, {parts})"></span>'
 
 
-def _legend(anim: RobotAnimation, title: str) -> str:
+def _branches() -> str:
+    """The six branch numbers the page places beside the rails (the force branch marked)."""
+    return "".join(
+        f'<div class="pusupu-branch{" force" if i == FORCE_BRANCH else ""}" data-branch="{i}">'
+        f'{i}{" force" if i == FORCE_BRANCH else ""}</div>' for i in range(1, 7))
+
+
+def _legend(anim: RobotAnimation, title: str, run: str, controller: str) -> str:
     speed = "real time" if anim.time_scale == 1.0 else f"{anim.time_scale:g}x speed"
     cm = 100 * ARROW_MAX_LENGTH
-    lines = [f"<b>{html.escape(title)}</b> &middot; {anim.duration:.2f} s ({speed}, "
-             f"{anim.frames} frames at {anim.fps:g} fps)"]
+    what = " &middot; ".join(html.escape(x) for x in (f"run: {run}" if run else "",
+                                                       f"controller: {controller}"
+                                                       if controller else "") if x)
+    lines = [f"<b>{html.escape(title)}</b>" + (f" &middot; {what}" if what else ""),
+             f'simulated time <span id="pusupu-time">{anim.t_start:.3f} s</span> &middot; '
+             f"{anim.duration:.2f} s of playback ({speed}, {anim.frames} frames at "
+             f"{anim.fps:g} fps)",
+             f'branch numbers at the rails; <span class="pusupu-branch force" '
+             f'style="position: static; transform: none">{FORCE_BRANCH} force</span> is the '
+             "force-controlled branch, 1-5 hold the pose"]
     if anim.magnify != 1.0:
         lines.append(f"<b>motion magnified {anim.magnify:g}&times;</b> about the first pose "
                      "(the forces are true)")
@@ -195,14 +237,14 @@ def _legend(anim: RobotAnimation, title: str) -> str:
         lines.append(
             f'<div data-arrows="deviation">arrows: actual - theory of each slider force, up = '
             f"actual above theory; {cm:.0f} cm = {dev.max_value:.3g} N; "
-            f"{_gradient(DEVIATION_STOPS)} 0 &rarr; {dev.max_value:.3g} N</div>")
+            f"{_gradient(DEVIATION_STOPS)} 0 &rarr; {dev.max_value:.3g} N (no arrow at 0)</div>")
     if tot is not None:
         kinds = {"actual": "solid = actual", "theory": "translucent = theory"}
         lines.append(
             '<div data-arrows="total">arrows: slider forces, '
             + ", ".join(kinds[k] for k in tot.kinds)
             + f", up = positive; {cm:.0f} cm = {tot.max_value:.4g} N; "
-            f"{_gradient(COLOR_STOPS)} 0 &rarr; {tot.max_value:.4g} N</div>")
+            f"{_gradient(COLOR_STOPS)} 0 &rarr; {tot.max_value:.4g} N (no arrow at 0)</div>")
     controls = []
     if len(anim.groups) > 1:
         for mode, label in (("deviation", "actual - theory"), ("total", "total forces")):
@@ -218,7 +260,8 @@ def _legend(anim: RobotAnimation, title: str) -> str:
 
 def _options(anim: RobotAnimation) -> str:
     options = {"loop": anim.loop, "autoplay": anim.autoplay, "arrows": anim.arrows,
-               "groups": list(anim.groups), "forcesNode": FORCES_NODE}
+               "groups": list(anim.groups), "forcesNode": FORCES_NODE, "t0": anim.t_start,
+               "timeScale": anim.time_scale, "branchLabels": anim.branch_labels.tolist()}
     return json.dumps(options, allow_nan=False)
 
 
@@ -228,26 +271,37 @@ def _hidden_other_group(anim: RobotAnimation) -> str:
                    for m in anim.groups if m != anim.arrows)
 
 
-def _page(anim: RobotAnimation, title: str, viewer_script: str, scene: str) -> str:
-    return _PAGE.format(title=html.escape(title),
-                        legend=_legend(anim, title) + _hidden_other_group(anim),
+def _page(anim: RobotAnimation, title: str, viewer_script: str, scene: str, run: str = "",
+          controller: str = "") -> str:
+    return _PAGE.format(title=html.escape(title), branches=_branches(),
+                        legend=_legend(anim, title, run, controller) + _hidden_other_group(anim),
                         viewer_script=viewer_script, options=_options(anim),
                         playback=PLAYBACK_JS, scene=scene)
 
 
-def scene_html(anim: RobotAnimation, title: str = "pusupu: 6PUS-UPU") -> str:
-    """The standalone HTML page of ``anim`` (see the module doc for its layout)."""
+def scene_html(anim: RobotAnimation, title: str = "pusupu: 6PUS-UPU", *, run: str = "",
+               controller: str = "") -> str:
+    """The standalone HTML page of ``anim`` (see the module doc for its layout).
+
+    Args:
+        anim: The recorded scene.
+        title: Page title, also the legend's first words.
+        run: The run's name, shown in the legend (none when empty).
+        controller: The controller of the run, shown in the legend (none when empty).
+    """
     meshcat = import_meshcat()
     viewer_js = Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js"
     script = f"<script>\n{viewer_js.read_text(encoding='utf-8')}\n</script>"
     commands = json.dumps(encode_commands(anim), allow_nan=False)
     scene = _STANDALONE_SCENE.format(commands_var=COMMANDS_VAR, commands=commands)
-    return _page(anim, title, script, scene)
+    return _page(anim, title, script, scene, run, controller)
 
 
-def live_html(anim: RobotAnimation, title: str = "pusupu: 6PUS-UPU") -> str:
+def live_html(anim: RobotAnimation, title: str = "pusupu: 6PUS-UPU", *, run: str = "",
+              controller: str = "") -> str:
     """The live server's page of ``anim``: the same legend and playback, scene by websocket."""
-    return _page(anim, title, f'<script src="{LIVE_SCRIPT_URL}"></script>', _LIVE_SCENE)
+    return _page(anim, title, f'<script src="{LIVE_SCRIPT_URL}"></script>', _LIVE_SCENE, run,
+                 controller)
 
 
 def export_html(robot: Robot, t: np.ndarray, pose: np.ndarray,
@@ -256,7 +310,7 @@ def export_html(robot: Robot, t: np.ndarray, pose: np.ndarray,
                 time_scale: float = 1.0, *, path: str | Path,
                 title: str = "pusupu: 6PUS-UPU", arrows: str = "deviation",
                 magnify: float = 1.0, loop: bool = False,
-                autoplay: bool = True) -> ExportInfo:
+                autoplay: bool = True, run: str = "", controller: str = "") -> ExportInfo:
     """Animate a motion (see :func:`~pusupu.visualization.animation.animate`) into one HTML file.
 
     The file opens offline in any browser; play, pause, speed and a time scrubber are in the
@@ -276,6 +330,8 @@ def export_html(robot: Robot, t: np.ndarray, pose: np.ndarray,
         magnify: Motion magnification about the first pose (1 = true motion).
         loop: Repeat the playback.
         autoplay: Start playing once the page is drawn.
+        run: The run's name, shown on the page (e.g. a result file's name).
+        controller: The run's controller, shown on the page.
 
     Returns:
         (path, size_bytes, frames, duration_s).
@@ -288,5 +344,5 @@ def export_html(robot: Robot, t: np.ndarray, pose: np.ndarray,
         raise OutputError("is a folder; a file is expected here", out)
     anim = animate(robot, t, pose, forces_actual, forces_theory, fps=fps, time_scale=time_scale,
                    arrows=arrows, magnify=magnify, loop=loop, autoplay=autoplay)
-    atomic_write_text(out, scene_html(anim, title))
+    atomic_write_text(out, scene_html(anim, title, run=run, controller=controller))
     return ExportInfo(out, out.stat().st_size, anim.frames, anim.duration)
