@@ -13,6 +13,8 @@ from ..studies.smith import SmithStudy
 from ..studies.workspace import WorkspaceStudy
 from . import claim_plots, plots, redundancy_plots, workspace_plots
 
+#: The name of each controller's mean absolute force error (the paper's, the glossary's).
+ERROR_NAMES = {"fuzzy-pi": "E_T", "force-pi": "E_P"}
 #: File name of each figure, keyed by the paper figure it is the analogue of.
 FIGURE_FILES = {
     "fig7": "fig7_trajectory.png",
@@ -46,8 +48,8 @@ FIGURE_CAPTIONS = {
              "against the theoretical force (dashed), one panel per branch; branch 6 is force "
              "controlled, branches 1-5 position controlled.",
     "fig11": "Analogue of the paper's Fig. 11. The driving-force error, actual minus theory; each "
-             "panel's coloured numbers are the runs' mean absolute errors E (as in the paper's "
-             "Table 1).",
+             "panel's coloured numbers are the runs' mean absolute errors E_P and E_T (as in the "
+             "paper's Table 1).",
     "fig12": "Analogue of the paper's Fig. 12. The slider positions of the five position branches "
              "against their references (dotted), and their errors.",
     "fig13": "Analogue of the paper's Fig. 13. Driving forces with the transport delay in branch 6"
@@ -177,7 +179,8 @@ def comparison_figures(cmp: ControllerComparison, out: Path) -> list[Path]:
     return [plots.forces_figure(order, out / FIGURE_FILES["fig10"], labels=labels,
                                 title="Actual vs theoretical driving forces, both controllers "
                                       "(cf. paper Fig. 10)"),
-            plots.force_error_figure(order, out / FIGURE_FILES["fig11"], labels=labels),
+            plots.force_error_figure(order, out / FIGURE_FILES["fig11"], labels=labels,
+                                     error_names=[ERROR_NAMES[c] for c in CONTROLLERS]),
             plots.slider_figure(cmp.runs["fuzzy-pi"], out / FIGURE_FILES["fig12"])]
 
 

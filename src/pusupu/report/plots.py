@@ -402,16 +402,18 @@ def forces_figure(
 @overload
 def force_error_figure(results: Sequence[SimulationResult], path: str | Path,
                        labels: Sequence[str] | None = ..., title: str = ..., *,
-                       return_figure: Literal[False] = ...) -> Path: ...
+                       return_figure: Literal[False] = ...,
+                       error_names: Sequence[str] | None = ...) -> Path: ...
 @overload
 def force_error_figure(results: Sequence[SimulationResult], path: str | Path,
                        labels: Sequence[str] | None = ..., title: str = ..., *,
-                       return_figure: Literal[True]) -> tuple[Path, Figure]: ...
+                       return_figure: Literal[True],
+                       error_names: Sequence[str] | None = ...) -> tuple[Path, Figure]: ...
 def force_error_figure(
     results: Sequence[SimulationResult], path: str | Path,
     labels: Sequence[str] | None = None,
     title: str = "Driving-force error $F_{actual} - F_{theory}$ (cf. paper Fig. 11)",
-    *, return_figure: bool = False,
+    *, return_figure: bool = False, error_names: Sequence[str] | None = None,
 ) -> Path | tuple[Path, Figure]:
     """Fig. 11 analogue: force error of each run, one panel per branch.
 
@@ -424,6 +426,8 @@ def force_error_figure(
         labels: One legend label per run; default from each run's settings.
         title: Figure title.
         return_figure: Also return the Figure (6 axes).
+        error_names: The name of each run's E in the panels (the report's E_P, E_T); default
+            ``E``.
 
     Returns:
         The PNG path, or ``(path, figure)`` when ``return_figure``.
@@ -432,6 +436,9 @@ def force_error_figure(
         InputError: Empty ``results``, a label count that does not match, or malformed arrays.
     """
     runs, names = _check_results(results, labels, ("forces_actual", "forces_theory"))
+    e_names = list(error_names) if error_names is not None else ["E"] * len(runs)
+    if len(e_names) != len(runs):
+        raise InputError(f"error_names: {len(e_names)} names for {len(runs)} runs")
     fig = new_figure((FIGURE_WIDTH_IN, 7.5), margins=(0.8, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
                      wspace=0.27, hspace=0.2)
     axes = _six_panels(fig)
@@ -444,7 +451,8 @@ def force_error_figure(
         ax.set_ylabel(f"$F_{i + 1} - F^*_{i + 1}$ [N]")
         _title(ax, "")
         _title(ax, f"({_PANELS[i]}) branch {i + 1}", loc="left")
-        _colored_title(ax, [(f"E = {e[i]:.3g} N", f"C{k}") for k, e in enumerate(errors)])
+        _colored_title(ax, [(f"{e_names[k]} {e[i]:.3g} N", f"C{k}")
+                            for k, e in enumerate(errors)])
     legend_below(fig)
     fig.suptitle(title)
     return _finish(fig, path, return_figure)
