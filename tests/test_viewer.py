@@ -192,11 +192,11 @@ def test_deviation_arrows_have_their_own_scale(reference, forces, commands):
                      f"/meshcat/{FORCES_NODE}/total": False}
 
 
-def test_arrow_colours_are_none_of_the_robots():
+def test_arrow_colours_are_none_of_the_robots(robot):
     """Every colour of both arrow maps is at least MIN_COLOUR_DISTANCE from each robot colour."""
-    from pusupu.urdf import _MATERIALS
-
-    robot_rgb = np.array([rgba[:3] for rgba in _MATERIALS.values()])
+    materials = ET.fromstring(urdf_text(robot)).iter("color")
+    robot_rgb = np.array([[float(x) for x in c.get("rgba").split()[:3]] for c in materials])
+    assert len(robot_rgb) >= 5
     for stops in (COLOR_STOPS, DEVIATION_STOPS):
         arrows = magnitude_colors(np.linspace(0.0, 1.0, 41), stops)
         distance = np.linalg.norm(arrows[:, None, :] - robot_rgb[None, :, :], axis=2)

@@ -62,7 +62,7 @@ FORCE_BRANCH = 6
 MAX_FRAMES = 100_000  # [-] guard against an fps/time-scale typo that would fill the memory
 
 #: Magnitude colour map stops (fraction of the largest force -> RGB): light cyan to dark teal,
-#: no colour of the robot's (pusupu.urdf's grey, dark, blue, orange, green and red parts).
+#: no colour of the robot's (the URDF's grey, dark, blue, orange, green and red parts).
 COLOR_STOPS = ((0.0, (0.0, 0.9, 0.9)), (0.5, (0.0, 0.6, 0.62)), (1.0, (0.0, 0.35, 0.45)))
 #: Deviation colour map (fraction of the largest |actual - theory| -> RGB): yellow, pink, dark
 #: purple (none of the robot's colours either; tests/test_viewer.py checks the distances).
