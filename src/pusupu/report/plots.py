@@ -196,6 +196,11 @@ def _grid_box(fig: Figure) -> dict[str, float]:
             "wspace": sp.wspace, "hspace": sp.hspace}
 
 
+def _math(name: str) -> str:
+    """``E_P`` as mathtext (a subscript, narrower than the plain text), ``E`` as it is."""
+    return f"${name}$" if "_" in name else name
+
+
 def _colored_title(ax: Axes, parts: Sequence[tuple[str, str]]) -> None:
     """Text pieces of their own colours above the right end of ``ax`` (a right title)."""
     from matplotlib.offsetbox import AnchoredOffsetbox, HPacker, TextArea
@@ -451,7 +456,7 @@ def force_error_figure(
         ax.set_ylabel(f"$F_{i + 1} - F^*_{i + 1}$ [N]")
         _title(ax, "")
         _title(ax, f"({_PANELS[i]}) branch {i + 1}", loc="left")
-        _colored_title(ax, [(f"{e_names[k]} {e[i]:.3g} N", f"C{k}")
+        _colored_title(ax, [(f"{_math(e_names[k])} = {e[i]:.3g} N", f"C{k}")
                             for k, e in enumerate(errors)])
     legend_below(fig)
     fig.suptitle(title)
