@@ -57,7 +57,6 @@ DRAWN: list = []
 def quick_report(tmp_path_factory, quick_rep):
     """The quick reproduction's report, written once by the CLI; its figures kept in DRAWN."""
     import pusupu.report.plots as plots
-    import pusupu.report.redundancy_plots as redundancy_plots
     import pusupu.report.workspace_plots as workspace_plots
 
     out = tmp_path_factory.mktemp("repro") / "report"
@@ -72,13 +71,6 @@ def quick_report(tmp_path_factory, quick_rep):
         mp.setattr(reproduction, "reproduce", lambda *a, **k: quick_rep)
         mp.setattr(plots, "_finish", keep)
         mp.setattr(workspace_plots, "_finish", keep)
-        save_png = redundancy_plots.save_png  # section 8's figure is saved without _finish
-
-        def keep_png(fig, path, dpi):
-            DRAWN.append((fig, path))
-            return save_png(fig, path, dpi)
-
-        mp.setattr(redundancy_plots, "save_png", keep_png)
         assert main(["reproduce", "--quick", "--out", str(out)]) == 0
     return out
 

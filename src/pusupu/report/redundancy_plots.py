@@ -7,10 +7,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..canvas import new_figure, save_png
+from ..canvas import new_figure
 from ..errors import InputError
 from ..studies.redundancy import RedundancyStudy
-from .plots import DPI, LEGEND_ROW_IN, _title, legend_below
+from . import plots
+from .plots import LEGEND_ROW_IN, _title, legend_below
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -24,7 +25,7 @@ FLOOR_N = 0.1
 
 def redundancy_figure(study: RedundancyStudy, path: str | Path) -> Path:
     """Draw :func:`draw_redundancy` and write it as a PNG; returns its path."""
-    return save_png(draw_redundancy(study), path, DPI)
+    return plots._finish(draw_redundancy(study), path, False)  # type: ignore[return-value]
 
 
 def draw_redundancy(study: RedundancyStudy) -> Figure:
