@@ -196,6 +196,11 @@ def _grid_box(fig: Figure) -> dict[str, float]:
             "wspace": sp.wspace, "hspace": sp.hspace}
 
 
+def _math(name: str) -> str:
+    """``E_P`` as mathtext (a subscript, narrower than the plain text), ``E`` as it is."""
+    return f"${name}$" if "_" in name else name
+
+
 def _colored_title(ax: Axes, parts: Sequence[tuple[str, str]]) -> None:
     """Text pieces of their own colours above the right end of ``ax`` (a right title)."""
     from matplotlib.offsetbox import AnchoredOffsetbox, HPacker, TextArea
@@ -322,8 +327,9 @@ def identification_figure(
     mo = _check_array("model", model, (n, 6))
     err = mo - th
 
+    # wspace leaves each error panel's label clear of the panel on its left.
     fig = new_figure((FIGURE_WIDTH_IN, 8.5), margins=(0.75, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
-                     wspace=0.22, hspace=0.28)
+                     wspace=0.3, hspace=0.28)
     outer = fig.add_gridspec(2, 3, **_grid_box(fig))
     for i in range(6):
         row, col = 2 * (i // 3), i % 3
@@ -341,7 +347,7 @@ def identification_figure(
         ax_e.plot(tt, err[:, i], color="tab:red", linewidth=0.9,
                   label="error: T–S model - theory")
         ax_e.axhline(0.0, color="0.5", linewidth=0.6)
-        ax_e.set_ylabel("error [N]")
+        ax_e.set_ylabel("err. [N]")  # short: the thin panel is lower than "error [N]"
         ax_e.grid(True, alpha=0.3)
         if row == 2:
             ax_e.set_xlabel("time t [s]")
@@ -401,16 +407,18 @@ def forces_figure(
 @overload
 def force_error_figure(results: Sequence[SimulationResult], path: str | Path,
                        labels: Sequence[str] | None = ..., title: str = ..., *,
-                       return_figure: Literal[False] = ...) -> Path: ...
+                       return_figure: Literal[False] = ...,
+                       error_names: Sequence[str] | None = ...) -> Path: ...
 @overload
 def force_error_figure(results: Sequence[SimulationResult], path: str | Path,
                        labels: Sequence[str] | None = ..., title: str = ..., *,
-                       return_figure: Literal[True]) -> tuple[Path, Figure]: ...
+                       return_figure: Literal[True],
+                       error_names: Sequence[str] | None = ...) -> tuple[Path, Figure]: ...
 def force_error_figure(
     results: Sequence[SimulationResult], path: str | Path,
     labels: Sequence[str] | None = None,
     title: str = "Driving-force error $F_{actual} - F_{theory}$ (cf. paper Fig. 11)",
-    *, return_figure: bool = False,
+    *, return_figure: bool = False, error_names: Sequence[str] | None = None,
 ) -> Path | tuple[Path, Figure]:
     """Fig. 11 analogue: force error of each run, one panel per branch.
 
@@ -423,6 +431,8 @@ def force_error_figure(
         labels: One legend label per run; default from each run's settings.
         title: Figure title.
         return_figure: Also return the Figure (6 axes).
+        error_names: The name of each run's E in the panels (the report's E_P, E_T); default
+            ``E``.
 
     Returns:
         The PNG path, or ``(path, figure)`` when ``return_figure``.
@@ -431,6 +441,9 @@ def force_error_figure(
         InputError: Empty ``results``, a label count that does not match, or malformed arrays.
     """
     runs, names = _check_results(results, labels, ("forces_actual", "forces_theory"))
+    e_names = list(error_names) if error_names is not None else ["E"] * len(runs)
+    if len(e_names) != len(runs):
+        raise InputError(f"error_names: {len(e_names)} names for {len(runs)} runs")
     fig = new_figure((FIGURE_WIDTH_IN, 7.5), margins=(0.8, 0.15, 0.65, 0.55 + LEGEND_ROW_IN),
                      wspace=0.27, hspace=0.2)
     axes = _six_panels(fig)
@@ -443,7 +456,8 @@ def force_error_figure(
         ax.set_ylabel(f"$F_{i + 1} - F^*_{i + 1}$ [N]")
         _title(ax, "")
         _title(ax, f"({_PANELS[i]}) branch {i + 1}", loc="left")
-        _colored_title(ax, [(f"E = {e[i]:.3g} N", f"C{k}") for k, e in enumerate(errors)])
+        _colored_title(ax, [(f"{_math(e_names[k])} = {e[i]:.3g} N", f"C{k}")
+                            for k, e in enumerate(errors)])
     legend_below(fig)
     fig.suptitle(title)
     return _finish(fig, path, return_figure)
