@@ -53,6 +53,16 @@ MODEL_LABELS = {"ts": "T–S", "affine": "affine LS", "static": "Kane static"}
 SEARCH_PRIORS = ("affine", "zero")
 
 
+
+def _error_tables(errors: dict) -> dict:
+    """``rmse_N``, ``max_error_N``, ``mean_rmse_N`` keyed model -> set of per-set errors [N]."""
+    return {"rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
+                       for m, by in errors.items()},
+            "max_error_N": {m: {r: e.max_error.tolist() for r, e in by.items()}
+                            for m, by in errors.items()},
+            "mean_rmse_N": {m: {r: e.mean_rmse for r, e in by.items()}
+                            for m, by in errors.items()}}
+
 @dataclass(frozen=True)
 class ModelErrors:
     """Per-branch errors of one model on one data set.
@@ -136,12 +146,7 @@ class IdentificationStudy:
             "partitions": list(rb.partitions), "method": self.method, "prior": self.prior,
             "rules": int(rb.n_rules), "parameters": int(self.models.consequents[:, :, 0].size),
             "fit_s": self.fit_s, "data": self.sets.to_dict(),
-            "rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
-                       for m, by in self.errors.items()},
-            "max_error_N": {m: {r: e.max_error.tolist() for r, e in by.items()}
-                            for m, by in self.errors.items()},
-            "mean_rmse_N": {m: {r: e.mean_rmse for r, e in by.items()}
-                            for m, by in self.errors.items()},
+            **_error_tables(self.errors),
             "reference_path_rmse_N": {m: e.rmse.tolist()
                                       for m, e in self.reference_errors.items()},
             "test_gain_over_affine": self.gain_over_affine,
@@ -395,12 +400,7 @@ class DataIdentificationStudy:
         return {
             "scored": "forces projected off the internal direction n, (I - n n^T) F",
             "logs": list(self.logs),
-            "rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
-                       for m, by in self.errors.items()},
-            "max_error_N": {m: {r: e.max_error.tolist() for r, e in by.items()}
-                            for m, by in self.errors.items()},
-            "mean_rmse_N": {m: {r: e.mean_rmse for r, e in by.items()}
-                            for m, by in self.errors.items()},
+            **_error_tables(self.errors),
             "internal_force_N": self.internal, "fit_s": self.fit_s,
             "physics": self.physics.to_dict(),
             "lpv": {"partitions": list(self.lpv.partitions), "rules": self.lpv.n_rules,
