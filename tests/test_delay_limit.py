@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
+import numpy as np
 import pytest
 
-from pusupu.errors import InputError
+from pusupu.errors import InputError, SettingError
+from pusupu.simulation import SimulationSettings, simulate
 from pusupu.studies.delay_limit import delay_limit_study
 
 #: The issue's bound on the difference between the predicted and the simulated limit [-].
@@ -51,3 +54,32 @@ def test_smith_json_carries_the_limits(capsys):
     out = json.loads(capsys.readouterr().out)
     assert math.isfinite(out["ki_limit_predicted"]) and math.isfinite(out["ki_limit_simulated"])
     assert out["stability_limit"]["sweep"][0]["phase_margin"] > 0
+
+
+def test_measurement_channel_limit_matches_the_loop(robot, study):
+    """With the delay on the feedback the simulated limit is still the linear loop's one.
+
+    A SISO loop's characteristic equation does not depend on where the delay sits.
+    """
+    meas = delay_limit_study(robot, 0.2, base=SimulationSettings(delay_channel="measurement"))
+    assert meas.ki_limit_simulated == pytest.approx(study.ki_limit_predicted, rel=AGREEMENT)
+
+
+def test_measurement_delay_acts_and_runs_in_the_python_engine(robot):
+    """A feedback delay changes the run; the compiled engine names it as one it does not run."""
+    base = SimulationSettings(controller="force-pi", delay=0.2, duration=1.0)
+    on_feedback = dataclasses.replace(base, delay_channel="measurement")
+    meas = simulate(robot, on_feedback)  # the default engine choice: the Python engine
+    cmd = simulate(robot, base, engine="python")
+    free = simulate(robot, SimulationSettings(controller="force-pi", duration=1.0),
+                    engine="python")
+    assert np.abs(meas.forces_actual - cmd.forces_actual).max() > 0.1  # ~1 N over 1 s
+    assert np.abs(meas.forces_actual - free.forces_actual).max() > 0.1
+    with pytest.raises(InputError, match="measurement channel"):
+        simulate(robot, on_feedback, engine="core")
+
+
+def test_preview_needs_a_delayed_command():
+    """delay_preview with the delay on the feedback is refused by name."""
+    with pytest.raises(SettingError, match="delay_preview"):
+        SimulationSettings(delay=0.2, delay_channel="measurement", delay_preview=True)

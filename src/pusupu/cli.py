@@ -316,6 +316,7 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
 def _delay_options(p: argparse.ArgumentParser, default: float) -> None:
     _setting(p, "delay", default)
     _setting(p, "delay_initial")
+    _setting(p, "delay_channel")
 
 
 def _settings(args: argparse.Namespace, **over: Any):

@@ -32,6 +32,10 @@ READINGS = ("model-feedback", "model-reference")
 #: What the branch-6 delay line outputs before its first command arrives.
 DELAY_INITIAL = ("hold", "zero")
 
+#: Where the branch-6 transport delay sits: in the command (to the actuator) or in the
+#: measurement (the PI's feedback).
+DELAY_CHANNELS = ("command", "measurement")
+
 #: Where the branch-6 force PI enters: correcting the F6* feed-forward, or as the command.
 FORCE_ENTRIES = ("feedforward", "current")
 

@@ -25,6 +25,7 @@ import numpy as np
 from .errors import SettingError
 from .options import (
     CONTROLLERS,
+    DELAY_CHANNELS,
     DELAY_INITIAL,
     FORCE_ENTRIES,
     PLANTS,
@@ -282,6 +283,8 @@ SETTINGS: dict[str, Option] = options_table(
            minimum=0.0),
     Option("delay_initial", str, "hold", help="what the delay line outputs before its first "
            "command arrives", choices=DELAY_INITIAL),
+    Option("delay_channel", str, "command", help="where the branch-6 delay sits: the command "
+           "to the actuator or the measurement fed back to the PI", choices=DELAY_CHANNELS),
     Option("smith", bool, False, help="Smith predictor around the force PI (needs a delay)"),
     Option("smith_delay_ratio", float, 1.0, "-", "Smith model delay / true delay",
            minimum=0.0, strict=True),

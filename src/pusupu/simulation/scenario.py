@@ -135,7 +135,7 @@ class SmithModel:
 
 @dataclass(frozen=True)
 class DelaySpec:
-    """The transport delay in the branch-6 command.
+    """A transport delay in branch 6 (the command, or the feedback).
 
     Attributes:
         samples: Delay in control periods.
@@ -201,6 +201,8 @@ class Branch6:
         excitation: Added last: the identification step (n_steps + 1,) [N].
         noise: Force-sensor noise on the measured feedback (n_steps + 1,) [N].
         sensor: The force sensor's low-pass, bias and quantisation.
+        feedback_delay: A transport delay on the PI's feedback (``delay_channel =
+            "measurement"``), or ``None``; ``delay`` is then ``None``.
         reading: ``"model-feedback"`` or ``"model-reference"`` (with a model only; see above).
     """
 
@@ -218,6 +220,7 @@ class Branch6:
     noise: np.ndarray
     sensor: SensorSpec = SensorSpec()
     reading: str = "model-feedback"
+    feedback_delay: DelaySpec | None = None
 
     def law_inputs(self, k1: int, estimate: float | None,
                    measured: float | None) -> tuple[float, float, float | None]:
@@ -504,6 +507,9 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     delay = (DelaySpec(samples=delay_samples(s.delay, dt, "nearest"),
                        initial=u0 if s.delay_initial == "hold" else 0.0)
              if s.delay > 0 else None)
+    feedback_delay = None
+    if s.delay_channel == "measurement":  # the feedback, not the command, arrives late
+        delay, feedback_delay = None, delay
 
     # Feed-forward preview: index shift of the planned F6* (clamped at the end of the path).
     tau_m = s.smith_delay_ratio * s.delay if s.smith else s.delay
@@ -529,7 +535,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
                       excitation=excite, noise=noise,
                       sensor=SensorSpec.from_bandwidth(s.sensor_bandwidth, dt, s.sensor_bias,
                                                        s.sensor_quantum),
-                      reading=s.reading)
+                      reading=s.reading, feedback_delay=feedback_delay)
     friction = SliderFriction(s.friction_viscous, s.friction_coulomb, s.friction_speed)
     pm_ = plant_r.params.motor
     transmission = (TransmissionSpec(stiffness=pm_.screw_stiffness, damping=pm_.screw_damping,

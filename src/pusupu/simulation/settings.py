@@ -48,6 +48,10 @@ class SimulationSettings:
         delay_initial: What the delay line outputs before its first command arrives:
             ``"hold"`` (the static command: the robot was at rest before t = 0) or ``"zero"``
             (Simulink's Transport Delay default: no branch-6 force for the first tau seconds).
+        delay_channel: Where the delay sits: ``"command"`` (between the force law and the
+            actuator, the paper's Fig. 8) or ``"measurement"`` (between the feedback, the force
+            sensor's reading or the T–S estimate, and the force law). The Python engine runs
+            the measurement channel.
         smith: Wrap the force controller in a Smith predictor.
         smith_delay_ratio: Model delay / true delay of the predictor [-].
         smith_gain_ratio: Model gain / true gain of the predictor [-].
@@ -124,6 +128,7 @@ class SimulationSettings:
     force_entry: str = _declared("force_entry")
     delay: float = _declared("delay")
     delay_initial: str = _declared("delay_initial")
+    delay_channel: str = _declared("delay_channel")
     smith: bool = _declared("smith")
     smith_delay_ratio: float = _declared("smith_delay_ratio")
     smith_gain_ratio: float = _declared("smith_gain_ratio")
@@ -177,6 +182,10 @@ class SimulationSettings:
                 if getattr(self, name) not in (0.0, False, None):
                     raise SettingError(name, f"acts on the branch-6 force command; controller "
                                        f"{self.controller!r} servos all six sliders and has none")
+        if self.delay_channel == "measurement" and self.delay_preview:
+            raise SettingError("delay_preview", "sends the feed-forward ahead of a delayed "
+                               "command; with delay_channel 'measurement' the command is not "
+                               "delayed")
         if self.smith and self.delay == 0:
             raise SettingError("smith", "true needs a delay > 0 s (the predictor compensates "
                                "a delay)")

@@ -196,8 +196,10 @@ def delay_limit_study(robot: Robot, delay: float = 0.2, kp: float | None = None,
         kp: Proportional gain [-]; ``None``: the robot's ``force_kp``.
         sweep: Integral gains [1/s] of the margin table; ``None``: the robot's K_I, and 0.5, 1,
             1.5 and 2 times pi / (2 tau).
-        base: Other settings (dt, duration: default 6 s); the controller, delay, trajectory
-            and the excitation step are set here.
+        base: Other settings (dt, duration: default 6 s, ``delay_channel``: the delay in the
+            command or in the measurement; the linear loop's stability is the same for both,
+            its characteristic equation does not depend on where the delay sits); the
+            controller, delay, trajectory and the excitation step are set here.
         engine: Closed-loop engine.
 
     Raises:

@@ -23,6 +23,8 @@ def core_lacks(settings: SimulationSettings) -> str:
     """What of ``settings`` the compiled engine does not run, in words ("" if it runs all)."""
     if settings.plant not in CORE_PLANTS:
         return f"the {settings.plant!r} plant"
+    if settings.delay_channel != "command" and settings.delay > 0:
+        return "a delay in the measurement channel"
     return ""
 
 

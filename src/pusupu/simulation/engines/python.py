@@ -69,6 +69,9 @@ class ClosedLoop:
             ForceGains(kp=sc.internal.kp, ki=sc.internal.ki), sc.dt, entry="current"))
         self._line = (DelayLine(b6.delay.samples * sc.dt, sc.dt, initial=b6.delay.initial,
                                 rounding="nearest") if b6.delay is not None else None)
+        fd = b6.feedback_delay
+        self._fb_line = (DelayLine(fd.samples * sc.dt, sc.dt, initial=fd.initial,
+                                   rounding="nearest") if fd is not None else None)
         self._measure = b6.feedback == "measured"
         self._sensor = ForceSensor(b6.sensor, float(sc.initial_forces[5]))
         self.k = 0
@@ -138,7 +141,10 @@ class ClosedLoop:
         elif b6.model_fn is not None:
             estimate = float(b6.model_fn(pl.pose()))
         measured = self._sensor.read(self._forces[5], b6.noise[k]) if self._measure else None
-        u = self._ctl.step(*b6.law_inputs(k1, estimate, measured))
+        ref, fb, ff = b6.law_inputs(k1, estimate, measured)
+        if self._fb_line is not None:  # delay_channel "measurement": the feedback arrives late
+            fb = float(self._fb_line.push(fb))
+        u = self._ctl.step(ref, fb, ff)
         cmd = float(u) + b6.offset + b6.inertia[k1]
         cmd += b6.excitation[k1]
         self._cmd = float(self._line.push(cmd)) if self._line is not None else cmd
