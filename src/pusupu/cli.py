@@ -451,28 +451,26 @@ def _smith(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- redundancy
+def _nonnegative_list(text: str, kind: type, what: str) -> tuple:
+    """Comma-separated numbers of ``kind``, each finite and >= 0; else an error naming ``what``."""
+    try:
+        values = tuple(kind(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated {what}, got "
+                                         f"{text!r}") from None
+    if not values or any(not (0 <= v < float("inf")) for v in values):
+        raise argparse.ArgumentTypeError(f"{what} must be finite and >= 0, got {text!r}")
+    return values
+
+
 def _mm_list(text: str) -> tuple[float, ...]:
     """Argparse type: comma-separated sizes [mm] -> sizes [m], each finite and >= 0."""
-    try:
-        values = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated millimetres, got "
-                                         f"{text!r}") from None
-    if not values or any(not (v >= 0.0 and v < float("inf")) for v in values):
-        raise argparse.ArgumentTypeError(f"sizes must be finite and >= 0 mm, got {text!r}")
-    return tuple(1e-3 * v for v in values)
+    return tuple(1e-3 * v for v in _nonnegative_list(text, float, "sizes [mm]"))
 
 
 def _int_list(text: str) -> tuple[int, ...]:
-    """Argparse type: comma-separated integers >= 0."""
-    try:
-        values = tuple(int(x) for x in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got "
-                                         f"{text!r}") from None
-    if any(v < 0 for v in values):
-        raise argparse.ArgumentTypeError(f"seeds must be >= 0, got {text!r}")
-    return values
+    """Argparse type: comma-separated seeds, integers >= 0."""
+    return _nonnegative_list(text, int, "seeds")
 
 
 def _redundancy_args(p: argparse.ArgumentParser) -> None:
