@@ -148,6 +148,11 @@ CASES = {
     "wrench, fuzzy-pi, friction": dict(controller="fuzzy-pi", wrench=WRENCH,
                                        friction_viscous=100.0),
     "tool mass": dict(controller="force-pi", tool_mass=5.0),
+    # Issue 30: the calibration hypotheses' own settings.
+    "sensor gain, bias, low-pass": dict(controller="force-pi", sensor_gain=1.2, sensor_bias=-4.0,
+                                        sensor_bandwidth=30.0),
+    "plant masses, force-gain scale": dict(controller="force-pi", plant_link_mass_scale=1.3,
+                                           plant_platform_mass_scale=0.9, force_gain_scale=3.0),
     "tool mass, wrench, internal-force": dict(controller="internal-force", tool_mass=5.0,
                                               wrench=WRENCH, assembly_error=ERROR),
 }

@@ -70,6 +70,40 @@ def argtype(option: Option, as_list: bool = False) -> Callable[[str], Any]:
     return parse
 
 
+#: Where the parsed namespace keeps the destinations of the options given on the command line.
+GIVEN = "given_options"
+
+
+def _mark_given(namespace: argparse.Namespace, dest: str) -> None:
+    given = getattr(namespace, GIVEN, None)
+    if given is None:
+        given = set()
+        setattr(namespace, GIVEN, given)
+    given.add(dest)
+
+
+class _Store(argparse.Action):
+    """``store``, also noting that the option was given (a ``--settings`` file yields to it)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, values)
+        _mark_given(namespace, self.dest)
+
+
+class _StoreTrue(argparse.Action):
+    """``store_true``, also noting that the flag was given."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, default: bool = False,
+                 help: str | None = None):
+        super().__init__(option_strings, dest, nargs=0, default=default, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Any, option_string: str | None = None) -> None:
+        setattr(namespace, self.dest, True)
+        _mark_given(namespace, self.dest)
+
+
 def _option(p: argparse.ArgumentParser, option: Option, default: Any = None,
             **kwargs: Any) -> None:
     """Add ``option`` (declared in :mod:`pusupu.schema` or here) to a parser."""
@@ -77,7 +111,7 @@ def _option(p: argparse.ArgumentParser, option: Option, default: Any = None,
     value = option.default if default is None else default
     unit = f" [{option.unit}]" if option.unit != "-" else ""
     if option.kind is bool:
-        p.add_argument(option.cli_flag, dest=dest, action="store_true",
+        p.add_argument(option.cli_flag, dest=dest, action=_StoreTrue,
                        help=kwargs.pop("help", option.help), **kwargs)
         return
     spelled = f"{value:g} {option.unit}" if isinstance(value, float) and option.unit != "-" \
@@ -86,7 +120,8 @@ def _option(p: argparse.ArgumentParser, option: Option, default: Any = None,
     # A pattern admits values beyond the choices (a trajectory file): the type checks both.
     if option.pattern and option.choices:
         kwargs.setdefault("metavar", "{" + ",".join(option.choices) + "}|FILE")
-    p.add_argument(option.cli_flag, dest=dest, type=argtype(option), default=value,
+    p.add_argument(option.cli_flag, dest=dest, action=_Store, type=argtype(option),
+                   default=value,
                    choices=None if option.pattern else option.choices or None,
                    help=kwargs.pop("help", option.help + unit) + shown, **kwargs)
 
@@ -286,8 +321,8 @@ def _assembly_error(text: str) -> tuple[float, int]:
 
 
 def _assembly_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--assembly-error", dest="assembly_error", type=_assembly_error,
-                   default=None, metavar="SIZE_MM[,SEED]",
+    p.add_argument("--assembly-error", dest="assembly_error", action=_Store,
+                   type=_assembly_error, default=None, metavar="SIZE_MM[,SEED]",
                    help="random assembly errors of the plant: every per-leg component uniform "
                    "in +-SIZE_MM millimetres, drawn with SEED (default 0); the controllers "
                    "keep the nominal model (default: none)")
@@ -300,10 +335,12 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
     _assembly_option(p)
     for name in ("dt", "duration", "trajectory", "force_entry", "speed_feedforward",
                  "inertia_feedforward", "reading", "speed_scale", "amplitude_scale",
-                 "sensor_bandwidth", "sensor_bias", "sensor_quantum", "force_noise", "seed",
+                 "sensor_bandwidth", "sensor_bias", "sensor_gain", "sensor_quantum", "force_noise",
+                 "seed",
                  "friction_viscous", "friction_coulomb", "friction_speed", "internal_kp",
                  "internal_ki", "saturation", "compliance", "wrench", "wrench_file",
-                 "tool_mass", "plant"):
+                 "tool_mass", "plant_link_mass_scale", "plant_platform_mass_scale",
+                 "force_gain_scale", "plant"):
         _setting(p, name)
     p.add_argument("--engine", default=None, choices=ENGINES,
                    help=f"closed-loop engine (default {DEFAULT_ENGINE} for the pinocchio plant, "
@@ -319,17 +356,30 @@ def _delay_options(p: argparse.ArgumentParser, default: float) -> None:
     _setting(p, "delay_channel")
 
 
+def _settings_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--settings", default=None, metavar="FILE.toml",
+                   help="a TOML table of simulation settings (the names of the flags, e.g. "
+                   "sensor_bias = 5.0; pusupu calibrate writes them); the flags given override "
+                   "it (docs/calibration.md)")
+
+
 def _settings(args: argparse.Namespace, **over: Any):
-    """The :class:`SimulationSettings` of the options a command has (others: defaults)."""
-    from .simulation import SimulationSettings
+    """The :class:`SimulationSettings` of the options a command has (others: defaults).
+
+    With ``--settings FILE``: the file's values replace the defaults of the flags not given;
+    ``over`` (what the command sets itself) may not be in the file.
+    """
+    from .simulation.settings_file import merge_settings, read_settings_file
 
     kw = {name: getattr(args, name) for name in SETTINGS if hasattr(args, name)}
-    kw.update(over)
-    return SimulationSettings(**kw)
+    path = getattr(args, "settings", None)
+    values = read_settings_file(path) if path is not None else {}
+    return merge_settings(values, kw, getattr(args, GIVEN, ()), over, args.command)
 
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
     _sim_options(p)
+    _settings_option(p)
     _delay_options(p, 0.0)
     _setting(p, "smith")
     _setting(p, "delay_preview")
@@ -407,14 +457,19 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- compare
+def _compare_args(p: argparse.ArgumentParser) -> None:
+    _sim_options(p, controller=False)
+    _settings_option(p)
+
+
 @command("compare", "fuzzy-PI vs force-feedback PI: our Table 1 beside the paper's, Figs. 10-12",
-         lambda p: _sim_options(p, controller=False))
+         _compare_args)
 def _compare(args: argparse.Namespace) -> int:
     from .report.figures import COMPARISON_FIGURES, comparison_figures
     from .studies.comparison import CONTROLLERS, compare_controllers
 
     robot = _robot(args)
-    settings = _settings(args)
+    settings = _settings(args, controller=CONTROLLERS[1])  # both run; the file may not say
     folder = _staged(args, "compare", [*(f"{c}.npz" for c in CONTROLLERS), *COMPARISON_FIGURES])
     with folder or contextlib.nullcontext():
         study = compare_controllers(robot, settings, engine=args.engine,

@@ -319,6 +319,8 @@ SETTINGS: dict[str, Option] = options_table(
     Option("sensor_bandwidth", float, 0.0, "Hz", "first-order low-pass bandwidth of the "
            "branch-6 force sensor (0: no filter)", minimum=0.0),
     Option("sensor_bias", float, 0.0, "N", "constant offset of the branch-6 force sensor"),
+    Option("sensor_gain", float, 1.0, "-", "gain of the branch-6 force sensor (reading = gain "
+           "x force + noise + bias; 1: calibrated)", minimum=0.0, strict=True),
     Option("sensor_quantum", float, 0.0, "N", "quantisation step of the branch-6 force sensor "
            "(0: none)", minimum=0.0),
     Option("friction_viscous", float, 0.0, "N s/m", "viscous friction on each slider (plant "
@@ -352,6 +354,14 @@ SETTINGS: dict[str, Option] = options_table(
            pattern=r".+\.(toml|csv|TOML|CSV)", example="a .toml or .csv wrench file"),
     Option("tool_mass", float, 0.0, "kg", "point mass carried at the platform origin O_B "
            "(plant only: its weight and inertia)", minimum=0.0),
+    # Issue 30: the calibration study's hypotheses that are no other setting (plant masses,
+    # force-gain units). Neutral by default, and then the run is today's bit for bit.
+    Option("plant_link_mass_scale", float, 1.0, "-", "factor on the six links' mass in the "
+           "plant only (the controllers keep the model's)", minimum=0.0, strict=True),
+    Option("plant_platform_mass_scale", float, 1.0, "-", "factor on the platform's mass in the "
+           "plant only (the controllers keep the model's)", minimum=0.0, strict=True),
+    Option("force_gain_scale", float, 1.0, "-", "factor on both branch-6 force-PI gains K_P, "
+           "K_I (e.g. 388: gains in A/N read as N/N)", minimum=0.0, strict=True),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
 )

@@ -33,6 +33,7 @@ from ..schema import Option
 _BANDWIDTH = Option("ForceSensor.bandwidth", float, unit="Hz", minimum=0.0)
 _BIAS = Option("ForceSensor.bias", float, unit="N")
 _QUANTUM = Option("ForceSensor.quantum", float, unit="N", minimum=0.0)
+_GAIN = Option("ForceSensor.gain", float, unit="-", minimum=0.0, strict=True)
 _DT = Option("ForceSensor.dt", float, unit="s", minimum=0.0, strict=True)
 
 
@@ -44,23 +45,29 @@ class SensorSpec:
         pole: Discrete pole a = exp(-2 pi f_c dt) of the low-pass [-]; 0 means no filter.
         bias: Constant offset [N].
         quantum: Quantisation step [N] (0: none).
+        gain: Gain on the (filtered) force [-] (1: calibrated).
     """
 
     pole: float = 0.0
     bias: float = 0.0
     quantum: float = 0.0
+    gain: float = 1.0
 
     @classmethod
     def from_bandwidth(cls, bandwidth: float, dt: float, bias: float = 0.0,
-                       quantum: float = 0.0) -> SensorSpec:
-        """The sensor of a bandwidth [Hz] (0: no filter), bias [N] and step [N] at period dt [s].
+                       quantum: float = 0.0, gain: float = 1.0) -> SensorSpec:
+        """The sensor of a bandwidth [Hz], bias [N], step [N] and gain [-] at period dt [s].
+
+        A bandwidth of 0 means no filter.
 
         Raises:
-            SettingError: A negative bandwidth or step, a non-finite value or dt <= 0.
+            SettingError: A negative bandwidth or step, a gain <= 0, a non-finite value or
+                dt <= 0.
         """
         bandwidth, dt = _BANDWIDTH.check(bandwidth), _DT.check(dt)
         pole = math.exp(-2.0 * math.pi * bandwidth * dt) if bandwidth > 0 else 0.0
-        return cls(pole=pole, bias=_BIAS.check(bias), quantum=_QUANTUM.check(quantum))
+        return cls(pole=pole, bias=_BIAS.check(bias), quantum=_QUANTUM.check(quantum),
+                   gain=_GAIN.check(gain))
 
     @property
     def filtered(self) -> bool:
@@ -70,7 +77,8 @@ class SensorSpec:
     @property
     def ideal(self) -> bool:
         """No filter, bias or quantisation (the noise is the scenario's, separately)."""
-        return not self.filtered and self.bias == 0.0 and self.quantum == 0.0
+        return (not self.filtered and self.bias == 0.0 and self.quantum == 0.0
+                and self.gain == 1.0)
 
 
 class ForceSensor:
@@ -90,7 +98,10 @@ class ForceSensor:
     def read(self, force: float, noise: float) -> float:
         """The reading [N] at the start of a step: ``force`` is the last step's screw force."""
         s = self.spec
-        y = (self.state if s.filtered else force) + noise
+        x = self.state if s.filtered else force
+        if s.gain != 1.0:
+            x = s.gain * x
+        y = x + noise
         if s.bias != 0.0:
             y = y + s.bias
         if s.quantum > 0.0:

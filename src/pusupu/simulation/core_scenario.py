@@ -194,6 +194,7 @@ class CoreScenario:
         sensor_pole: Force-sensor low-pass pole [-] (0: no filter).
         sensor_bias: Force-sensor bias [N].
         sensor_quantum: Force-sensor quantisation step [N] (0: none).
+        sensor_gain: Force-sensor gain on the (filtered) force [-] (1: calibrated).
         sensor_read: Whether the sensor is read each step (feedback ``"measured"``).
         model_reference: Whether the model's estimate is the PI's reference (reading (b)).
         f6_reference: PI reference F6* per control instant (n,) [N].
@@ -295,6 +296,7 @@ class CoreScenario:
     sensor_pole: float
     sensor_bias: float
     sensor_quantum: float
+    sensor_gain: float
     sensor_read: bool
     model_reference: bool
     f6_reference: np.ndarray
@@ -417,7 +419,8 @@ def core_scenario(sc: Scenario) -> CoreScenario:
         has_delay=dl is not None, delay_samples=0 if dl is None else int(dl.samples),
         delay_initial=0.0 if dl is None else float(dl.initial),
         sensor_pole=float(b6.sensor.pole), sensor_bias=float(b6.sensor.bias),
-        sensor_quantum=float(b6.sensor.quantum), sensor_read=b6.feedback == "measured",
+        sensor_quantum=float(b6.sensor.quantum), sensor_gain=float(b6.sensor.gain),
+        sensor_read=b6.feedback == "measured",
         model_reference=b6.reading == "model-reference",
         f6_reference=_frozen(b6.reference),
         f6_feedforward=None if b6.feedforward is None else _frozen(b6.feedforward),

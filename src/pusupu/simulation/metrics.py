@@ -28,6 +28,7 @@ from ..errors import InputError
 from ..validation import check_finite
 from .decomposition import error_parts, parity_fit
 from .result import SimulationResult
+from .signature import ErrorSignature, error_signature
 
 #: Paper Table 1 (N and %).
 PAPER_TABLE1 = {
@@ -165,6 +166,9 @@ class Comparison:
         E_P_common: Force-PI error orthogonal to n per branch (6,) [N].
         internal_T: Fuzzy-PI internal-force error mean |n^T e| [N].
         internal_P: Force-PI internal-force error mean |n^T e| [N].
+        signature_T: The fuzzy-PI run's :class:`~pusupu.simulation.signature.ErrorSignature`
+            (per-window E, error regression), ``None`` for a run of fewer than 6 samples.
+        signature_P: The force-PI run's.
     """
 
     E_T: np.ndarray
@@ -177,6 +181,8 @@ class Comparison:
     E_P_common: np.ndarray
     internal_T: float
     internal_P: float
+    signature_T: ErrorSignature | None = None
+    signature_P: ErrorSignature | None = None
 
     @property
     def fuzzy_better(self) -> np.ndarray:
@@ -197,7 +203,9 @@ class Comparison:
                     "internal_force_error_P_N": self.internal_P,
                     "table_fit": {"E_T": parity_fit(self.E_T).to_dict(),
                                   "E_P": parity_fit(self.E_P).to_dict()},
-                    "paper_table_fit": paper_table_fit()}}
+                    "paper_table_fit": paper_table_fit()},
+                "signature": {c: None if g is None else g.to_dict() for c, g in
+                              (("fuzzy-pi", self.signature_T), ("force-pi", self.signature_P))}}
 
     def table(self) -> str:
         """Markdown table of ours beside the paper's Table 1, improvements signed.
@@ -248,4 +256,6 @@ def compare(fuzzy: SimulationResult, force: SimulationResult) -> Comparison:
                       signed_improvement=np.where(defined, (ep - et) / safe, np.nan),
                       E_T_internal=pt.E_internal, E_T_common=pt.E_common,
                       E_P_internal=pp.E_internal, E_P_common=pp.E_common,
-                      internal_T=pt.internal_force_error, internal_P=pp.internal_force_error)
+                      internal_T=pt.internal_force_error, internal_P=pp.internal_force_error,
+                      signature_T=error_signature(fuzzy) if fuzzy.t.size >= 6 else None,
+                      signature_P=error_signature(force) if force.t.size >= 6 else None)

@@ -28,6 +28,7 @@ electromagnetic force and :math:`\ddot s = (v^+ - v)/dt` the slider's accelerati
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -374,7 +375,12 @@ def _feedback_model(robot: Robot, source: object) -> tuple[RuleTables | None, Fe
 
 
 def _plant_robot(plant: Robot, s: SimulationSettings) -> Robot:
-    """The plant robot, with the settings' random assembly errors when they ask for them."""
+    """The plant robot: the settings' plant-only mass scales and random assembly errors."""
+    if s.plant_link_mass_scale != 1.0 or s.plant_platform_mass_scale != 1.0:
+        i = plant.params.inertia
+        i = dataclasses.replace(i, link_mass=i.link_mass * s.plant_link_mass_scale,
+                                platform_mass=i.platform_mass * s.plant_platform_mass_scale)
+        plant = Robot.from_params(dataclasses.replace(plant.params, inertia=i))
     if s.assembly_error is None:
         return plant
     size, seed = s.assembly_error
@@ -495,6 +501,8 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
                                     direction=n_dir)
 
     kp, ki = (0.0, 0.0) if s.controller == "feedforward" else (gains.force_kp, gains.force_ki)
+    if s.force_gain_scale != 1.0:
+        kp, ki = kp * s.force_gain_scale, ki * s.force_gain_scale
     law = ForceLaw(kp=kp, ki=ki, entry=s.force_entry,
                    initial_integral=F0[5] if s.force_entry == "current" else 0.0)
     u0 = float(F0[5])
@@ -534,7 +542,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
                       offset=u0 if smith is not None else 0.0, inertia=inertia,
                       excitation=excite, noise=noise,
                       sensor=SensorSpec.from_bandwidth(s.sensor_bandwidth, dt, s.sensor_bias,
-                                                       s.sensor_quantum),
+                                                       s.sensor_quantum, s.sensor_gain),
                       reading=s.reading, feedback_delay=feedback_delay)
     friction = SliderFriction(s.friction_viscous, s.friction_coulomb, s.friction_speed)
     pm_ = plant_r.params.motor

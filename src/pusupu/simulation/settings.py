@@ -11,6 +11,9 @@ from ..errors import SettingError
 from ..options import ALL_POSITION_CONTROLLERS
 from ..schema import SETTINGS
 
+#: Fields a settings table written before they existed may lack (their defaults are neutral).
+ADDED_LATER = ("assembly_error", "sensor_gain", "plant_link_mass_scale",
+               "plant_platform_mass_scale", "force_gain_scale")
 #: Most control steps per recorded sample (beyond it a run records next to nothing).
 MAX_RECORD_RATIO = 1e9
 
@@ -82,6 +85,8 @@ class SimulationSettings:
         sensor_bandwidth: First-order low-pass bandwidth of the branch-6 force sensor [Hz]
             (0: no filter, the ideal sensor).
         sensor_bias: Constant offset of the branch-6 force sensor [N].
+        sensor_gain: Gain of the branch-6 force sensor [-]: the reading is
+            ``sensor_gain`` times the (filtered) force, plus noise and bias (1: calibrated).
         sensor_quantum: Quantisation step of the branch-6 force sensor [N] (0: none).
         friction_viscous: Viscous friction coefficient on each slider, plant only [N s/m].
         friction_coulomb: Coulomb friction force on each slider, plant only [N]
@@ -116,6 +121,13 @@ class SimulationSettings:
             added to ``wrench``; or ``None``.
         tool_mass: A point mass carried at the platform origin O_B [kg] (plant only: its
             weight and its inertia; 0 for none).
+        plant_link_mass_scale: Factor on the mass of the six links in the plant only [-]
+            (with their inertia, scaled alike); the controllers, theory and models keep the
+            model's masses.
+        plant_platform_mass_scale: Factor on the platform's mass (and inertia) in the plant
+            only [-].
+        force_gain_scale: Factor on both gains of the branch-6 force PI [-] (the calibration
+            study's "gain units" hypothesis: 388 N/A reads gains meant in A/N as N/N).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
             needs the ``mujoco`` extra). Controllers, theory and models are the same.
@@ -145,6 +157,7 @@ class SimulationSettings:
     reading: str = _declared("reading")
     sensor_bandwidth: float = _declared("sensor_bandwidth")
     sensor_bias: float = _declared("sensor_bias")
+    sensor_gain: float = _declared("sensor_gain")
     sensor_quantum: float = _declared("sensor_quantum")
     friction_viscous: float = _declared("friction_viscous")
     friction_coulomb: float = _declared("friction_coulomb")
@@ -159,6 +172,9 @@ class SimulationSettings:
     wrench: tuple[float, float, float, float, float, float] | None = _declared("wrench")
     wrench_file: str | None = _declared("wrench_file")
     tool_mass: float = _declared("tool_mass")
+    plant_link_mass_scale: float = _declared("plant_link_mass_scale")
+    plant_platform_mass_scale: float = _declared("plant_platform_mass_scale")
+    force_gain_scale: float = _declared("force_gain_scale")
     plant: str = _declared("plant")
 
     def __post_init__(self) -> None:
@@ -200,8 +216,9 @@ class SimulationSettings:
         """Settings from a complete dict of every field (as written by :meth:`to_dict`).
 
         Args:
-            data: Field name -> value, every field present and no other key (a table without
-                ``assembly_error``, written before that field existed, reads as ``None``).
+            data: Field name -> value, every field present and no other key (a field of
+                :data:`ADDED_LATER` that a table written before it existed lacks reads as its
+                default).
             source: What the dict came from, quoted in errors (e.g. a file name).
 
         Raises:
@@ -211,8 +228,9 @@ class SimulationSettings:
         if not isinstance(data, Mapping):
             raise SettingError(source, f"expected a table of settings, got {type(data).__name__}")
         names = [f.name for f in dataclasses.fields(cls)]
-        if "assembly_error" not in data:  # written before the field existed: no errors
-            data = {**data, "assembly_error": None}
+        # Fields added after results were first written: a table without them reads as
+        # their neutral defaults (no assembly errors, a calibrated sensor, nominal masses).
+        data = {**{n: SETTINGS[n].default for n in ADDED_LATER}, **data}
         missing = [n for n in names if n not in data]
         unknown = sorted(str(k) for k in data if k not in names)
         if missing or unknown:

@@ -28,17 +28,25 @@ from ..identification import TSFuzzyModel
 from ..simulation import Comparison, SimulationSettings, compare, simulate
 from ..simulation.scenario import Feedback
 from ..simulation.settings import as_settings
+from ..simulation.signature import REGRESSOR_UNITS, REGRESSORS, WINDOWS, ErrorSignature
 
+#: The error-signature vectors of each controller (:mod:`pusupu.simulation.signature`):
+#: E per time window, then the error regression's coefficients, with their units.
+SIGNATURE_VECTORS = {**{f"E_{w}": "N" for w in WINDOWS}, **REGRESSOR_UNITS}
 #: Claim-point columns per name: a vector name expands to its six branches (name1..name6).
 CLAIM_VECTORS = ("E_T", "E_P", "Q_P", "gain", "fuzzy_better", "E_T_internal", "E_T_common",
-                 "E_P_internal", "E_P_common")
+                 "E_P_internal", "E_P_common",
+                 *(f"{c}_{n}" for c in "TP" for n in SIGNATURE_VECTORS))
 #: Scalar claim-point columns.
-CLAIM_SCALARS = ("fuzzy_wins", "mean_gain", "E_T_mean", "E_P_mean", "internal_T", "internal_P")
+CLAIM_SCALARS = ("fuzzy_wins", "mean_gain", "E_T_mean", "E_P_mean", "internal_T", "internal_P",
+                 "slider_error_T", "slider_error_P", "peak_internal_T", "peak_internal_P")
 #: Unit of each claim column name.
 CLAIM_UNITS = {"E_T": "N", "E_P": "N", "Q_P": "-", "gain": "-", "fuzzy_better": "-",
                "E_T_internal": "N", "E_T_common": "N", "E_P_internal": "N", "E_P_common": "N",
                "fuzzy_wins": "-", "mean_gain": "-", "E_T_mean": "N", "E_P_mean": "N",
-               "internal_T": "N", "internal_P": "N"}
+               "internal_T": "N", "internal_P": "N", "slider_error_T": "m",
+               "slider_error_P": "m", "peak_internal_T": "N", "peak_internal_P": "N",
+               **{f"{c}_{n}": u for c in "TP" for n, u in SIGNATURE_VECTORS.items()}}
 #: The claim columns a SPEC keeps unless it names others.
 DEFAULT_CLAIM_METRICS = ("fuzzy_wins", "mean_gain", "E_T", "E_P")
 
@@ -60,17 +68,34 @@ def claim_metric_names() -> dict[str, tuple[str, ...]]:
     return out
 
 
+def _signature_columns(tag: str, sig: ErrorSignature | None) -> tuple[dict, dict]:
+    """The signature vectors and scalars of one controller (NaN without a signature)."""
+    nan6 = np.full(6, math.nan)
+    if sig is None:
+        return ({f"{tag}_{n}": nan6 for n in SIGNATURE_VECTORS},
+                {f"slider_error_{tag}": math.nan, f"peak_internal_{tag}": math.nan})
+    vec = {f"{tag}_E_{w}": sig.E_windows[k] for k, w in enumerate(WINDOWS)}
+    vec.update({f"{tag}_{r}": sig.coefficients[:, k] for k, r in enumerate(REGRESSORS)})
+    return vec, {f"slider_error_{tag}": sig.max_position_error,
+                 f"peak_internal_{tag}": sig.peak_internal_force}
+
+
 def claim_columns(cmp: Comparison) -> dict[str, float]:
     """Every claim column of one comparison (fuzzy_better as 1.0 / 0.0; NaN where undefined)."""
     vectors = {"E_T": cmp.E_T, "E_P": cmp.E_P, "Q_P": cmp.Q_P, "gain": cmp.signed_improvement,
                "fuzzy_better": cmp.fuzzy_better.astype(float), "E_T_internal": cmp.E_T_internal,
                "E_T_common": cmp.E_T_common, "E_P_internal": cmp.E_P_internal,
                "E_P_common": cmp.E_P_common}
+    scalars: dict[str, float] = {}
+    for tag, sig in (("T", cmp.signature_T), ("P", cmp.signature_P)):
+        vec, sca = _signature_columns(tag, sig)
+        vectors.update(vec)
+        scalars.update(sca)
     out = {f"{n}{i + 1}": float(v[i]) for n, v in vectors.items() for i in range(6)}
     out.update(fuzzy_wins=float(cmp.fuzzy_better.sum()),
                mean_gain=float(np.mean(cmp.signed_improvement)),
                E_T_mean=float(cmp.E_T.mean()), E_P_mean=float(cmp.E_P.mean()),
-               internal_T=cmp.internal_T, internal_P=cmp.internal_P)
+               internal_T=cmp.internal_T, internal_P=cmp.internal_P, **scalars)
     return out
 
 

@@ -50,7 +50,8 @@ POINT_FORMAT = "pusupu.sweep.point/1"
 #: Version of the workspace-point format; part of every workspace key.
 WORKSPACE_POINT_FORMAT = "pusupu.sweep.workspace-point/1"
 #: Version of the claim-point format (both Table 1 controllers on one scenario).
-CLAIM_POINT_FORMAT = "pusupu.sweep.claim-point/1"
+# /2: the error-signature columns (per-window E, error regression, slider error, peak n.F).
+CLAIM_POINT_FORMAT = "pusupu.sweep.claim-point/2"
 MASS_ERROR_MODELS = ("none", "everywhere", "plant")
 
 
