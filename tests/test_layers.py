@@ -21,7 +21,7 @@ RANKS = {
     "excitation": 3,
     "simulation": 4,
     "studies": 5, "sweep": 5, "visualization": 5,
-    "report": 6, "bench": 6,
+    "report": 6, "bench": 6, "calibration": 6,
     "cli": 7,
 }
 

@@ -815,6 +815,40 @@ def _sweep(args: argparse.Namespace) -> int:
     return handle(args)
 
 
+# --------------------------------------------------------------------------- calibrate
+def _calibrate_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", help="calibration SPEC TOML file (docs/calibration.md, "
+                   "examples/calibration.toml)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=argtype(WORKERS), default=None, metavar="N",
+                       help=WORKERS.help)
+    where.add_argument("--scheduler", type=argtype(SCHEDULER), default=None,
+                       metavar="tcp://HOST:PORT",
+                       help="address of a running Dask scheduler instead of a local cluster")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (default: [calibration] out, else <SPEC stem>-calibration); "
+                   "a rerun into it resumes")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _json_flag(p, "print the result as JSON")
+
+
+@command("calibrate", "which explanation of Table 1 survives: hypotheses fitted to the paper's "
+         "numbers, with profiles and a positive control", _calibrate_args)
+def _calibrate(args: argparse.Namespace) -> int:
+    from .calibration import run_calibration
+
+    result = run_calibration(args.spec, workers=args.workers, scheduler=args.scheduler,
+                             out=args.out, progress=not args.quiet)
+    if args.json:
+        _print_json(result.to_dict())
+        return 0
+    print(result.table())
+    print(f"\n{result.conclusion()}\n\npositive control:\n{result.control_table()}")
+    print(f"\n{result.out_dir}: {result.computed} points computed, {result.reused} reused, "
+          f"{result.wall_s:.1f} s")
+    return 0
+
+
 # --------------------------------------------------------------------------- workspace
 #: The command line's grids (finer than the report's): volume cells per axis, slice cells.
 WORKSPACE_CELLS = 48

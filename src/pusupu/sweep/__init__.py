@@ -20,7 +20,7 @@ from .points import (
     point_key,
 )
 from .result import PointResult
-from .runner import SweepResult, compute_points, local_cluster, run_sweep
+from .runner import SweepResult, compute_points, dask_client, local_cluster, run_sweep
 from .spec import (
     GridAxis,
     ParameterInfo,
@@ -50,6 +50,7 @@ __all__ = [
     "WorkspaceSettings",
     "claim_map_figure",
     "compute_points",
+    "dask_client",
     "expand_points",
     "handle",
     "load_spec",

@@ -189,6 +189,20 @@ def _start_client(workers: int | None, scheduler: str | None, dashboard: bool
 
 
 @contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+    """A client on ``scheduler`` or on a new :func:`local_cluster`, closed quietly after use.
+
+    Raises:
+        SchedulerError: A malformed or unreachable scheduler address.
+    """
+    client, cluster = _start_client(workers, scheduler, False)
+    try:
+        yield client
+    finally:
+        _close_quietly(client, cluster)
+
+
+@contextlib.contextmanager
 def _workers_ignore_sigint() -> Iterator[None]:
     """Start worker processes with SIGINT ignored.
 

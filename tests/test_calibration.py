@@ -1,0 +1,148 @@
+"""The calibration study (issue 30): spec checks, the search, the distance, resume, re-runs.
+
+* A bad SPEC is a named error before any run (unknown hypothesis, a bound outside the setting's
+  domain, ...).
+* The search finds a known minimum, and asks for the same points on every run.
+* The distance is 0 on the paper's own numbers and ln 2 at a factor of 2 everywhere.
+* A tiny calibration: rerun, it computes nothing; with stored points removed, it computes
+  exactly those; a row's settings file re-run through ``pusupu compare --settings``
+  reproduces the row's E values.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pusupu.calibration import (
+    HYPOTHESES,
+    PAPER_E,
+    Profile,
+    distance,
+    parse_calibration_spec,
+    run_calibration,
+)
+from pusupu.calibration.search import family_seed, search
+from pusupu.cli import main
+from pusupu.sweep import SpecError
+
+
+@pytest.mark.parametrize("data, key, match", [
+    ({"calibration": {"hypotheses": ["H9"]}}, "hypotheses", "unknown hypothesis 'H9'"),
+    ({"calibration": {"hypotheses": ["H1", "H1"]}}, "hypotheses", "listed twice"),
+    ({"calibration": {"combinations": [["H1", "Hx"]]}}, r"combinations\[0\]", "unknown"),
+    ({"bounds": {"sensor_gain": [-1.0, 2.0]}}, "sensor_gain", "outside the setting's domain"),
+    ({"bounds": {"sensor_bias": [5.0, 5.0]}}, "sensor_bias", "low < high"),
+    ({"bounds": {"force_gain_scale": [1.0, "x"]}}, "force_gain_scale", r"\[low, high\]"),
+    ({"bounds": {"dt": [1e-4, 1e-3]}}, r"\[bounds\] dt", "no hypothesis searches it"),
+    ({"fixed": {"controller": "force-pi"}}, r"\[fixed\] controller", "both Table 1"),
+    ({"fixed": {"sensor_bias": 3.0}}, r"\[fixed\] sensor_bias", "family H1 searches it"),
+    ({"fixed": {"dt": -1.0}}, r"\[fixed\] dt", "expected a number > 0"),
+    ({"calibration": {"initial": 1}}, "initial", r"integer in \[2, 4096\]"),
+    ({"calibration": {"seeds": [-1]}}, "seeds", "integers >= 0"),
+    ({"calibration": {"budget": 3}}, "budget", "unknown key"),
+    ({"sweep": {}}, r"\[sweep\]", "unknown table"),
+])
+def test_a_bad_spec_is_a_named_error(data, key, match):
+    with pytest.raises(SpecError, match=key) as info:
+        parse_calibration_spec(data, "cal.toml")
+    assert info.match(match) and str(info.value).startswith("cal.toml: ")
+
+
+def test_the_default_spec_fits_every_hypothesis_within_its_declared_bounds():
+    spec = parse_calibration_spec({"calibration": {"combinations": [["H1", "H3"]]}})
+    assert [f.name for f in spec.families] == [*HYPOTHESES, "H1+H3"]
+    joint = spec.families[-1]
+    assert [p.name for p in joint.parameters] == ["sensor_bias", "sensor_gain",
+                                                  "friction_coulomb", "friction_viscous"]
+    h4 = spec.families[list(HYPOTHESES).index("H4")]
+    assert h4.fixed["delay_initial"] == "zero"
+
+
+def test_the_search_finds_a_known_minimum_and_repeats_its_points():
+    target = np.array([0.3, 0.8])
+    calls: list[np.ndarray] = []
+
+    def f(u):
+        calls.append(u.copy())
+        return np.sum((u - target) ** 2, axis=1)
+
+    trace = search(f, 2, 16, 4, 8, family_seed(0, "quadratic"))
+    assert np.linalg.norm(trace.u[trace.best] - target) < 0.05
+    assert trace.u.shape == (16 + 4 * 8, 2) and len(calls) == 5
+    again = search(f, 2, 16, 4, 8, family_seed(0, "quadratic"))
+    np.testing.assert_array_equal(again.u, trace.u)
+    other = search(f, 2, 16, 4, 8, family_seed(0, "another"))
+    assert not np.array_equal(other.u, trace.u)
+
+
+def _columns(et, ep, slider=1e-3, windows=(2.0, 1.0, 2.0)):
+    cols = {f"E_T{i + 1}": et[i] for i in range(6)} | {f"E_P{i + 1}": ep[i] for i in range(6)}
+    cols |= {"slider_error_T": slider, "slider_error_P": slider}
+    for tag in "TP":
+        for w, v in zip(("first", "middle", "last"), windows, strict=True):
+            cols |= {f"{tag}_E_{w}{i}": v for i in range(1, 7)}
+    return cols
+
+
+def test_the_paper_s_own_numbers_are_at_distance_zero_and_have_its_pattern():
+    d = distance(_columns(PAPER_E[:6], PAPER_E[6:]), 1.5e-3)
+    assert d.residual == 0.0 and d.objective == 0.0 and d.pattern and d.fig12_holds
+    assert d.beginning_and_end == (True, True)
+
+
+def test_a_factor_of_two_is_ln2_and_a_slider_error_beyond_fig12_is_penalised():
+    d = distance(_columns(2 * PAPER_E[:6], 0.5 * PAPER_E[6:], slider=3e-3,
+                          windows=(1.0, 2.0, 3.0)), 1.5e-3)
+    assert d.residual == pytest.approx(math.log(2.0), rel=1e-12)
+    assert not d.fig12_holds and d.objective == pytest.approx(math.log(2.0) + 10.0)
+    assert not d.pattern and d.beginning_and_end == (False, False)
+
+
+def test_a_flat_profile_is_not_identified_and_a_sharp_one_is():
+    x = np.linspace(0, 1, 7)
+    assert not Profile("a", x, np.full(7, 1.0) + 0.01 * x, 1.0).identified
+    sharp = Profile("b", x, 1.0 + 3 * (x - 0.5) ** 2, 1.0)  # 0.083 at +-1/6
+    assert sharp.identified and sharp.to_dict()["near_best_range"] == [x[2], x[4]]
+
+
+TINY = """
+[calibration]
+name = "tiny"
+hypotheses = ["H1"]
+initial = 4
+rounds = 1
+per_round = 2
+profile_points = 3
+positive_control = false
+[fixed]
+duration = 0.4
+"""
+
+
+def test_a_calibration_resumes_without_recomputing_and_its_rows_re_run(tmp_path, capsys):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(TINY, encoding="utf-8")
+    out = tmp_path / "out"
+    first = run_calibration(spec, out=out, serial=True, progress=False, figure=False)
+    n = first.computed
+    assert n > 0 and (out / "calibration.json").exists()
+    again = run_calibration(spec, out=out, serial=True, progress=False, figure=False)
+    assert again.computed == 0 and again.reused >= n
+    assert again.to_dict()["fits"] == first.to_dict()["fits"]
+    # Interrupted: some points never stored. The rerun computes exactly those.
+    stored = sorted((out / "points").glob("*.json"))
+    for p in stored[:3]:
+        p.unlink()
+    resumed = run_calibration(spec, out=out, serial=True, progress=False, figure=False)
+    assert resumed.computed == 3
+    # The row's settings file through the command line: the same E.
+    fit = first.fits[0]
+    (row_file,) = fit.settings_files
+    assert main(["compare", "--settings", row_file, "--json", "--no-progress"]) == 0
+    table = json.loads(capsys.readouterr().out)["table1"]
+    np.testing.assert_allclose(table["E_T"], fit.distance.E_T, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(table["E_P"], fit.distance.E_P, rtol=0, atol=1e-9)
