@@ -27,6 +27,8 @@ from pusupu.calibration import (
 )
 from pusupu.calibration.search import family_seed, search
 from pusupu.cli import main
+from pusupu.errors import InputError
+from pusupu.report.calibration_section import calibration_section, read_calibration
 from pusupu.sweep import SpecError
 
 
@@ -123,11 +125,39 @@ duration = 0.4
 """
 
 
-def test_a_calibration_resumes_without_recomputing_and_its_rows_re_run(tmp_path, capsys):
-    spec = tmp_path / "tiny.toml"
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    """A tiny calibration run once: its spec, output folder and result."""
+    folder = tmp_path_factory.mktemp("calibration")
+    spec = folder / "tiny.toml"
     spec.write_text(TINY, encoding="utf-8")
-    out = tmp_path / "out"
-    first = run_calibration(spec, out=out, serial=True, progress=False, figure=False)
+    out = folder / "out"
+    return spec, out, run_calibration(spec, out=out, serial=True, progress=False)
+
+
+def test_the_report_section_shows_a_finished_calibration(tiny, tmp_path):
+    _, out, result = tiny
+    title, text = calibration_section(out, tmp_path)
+    assert title.startswith("9. Which explanation")
+    assert result.table() in text and result.conclusion() in text
+    assert (tmp_path / "calibration.png").read_bytes() == (out / "calibration.png").read_bytes()
+    _, without = calibration_section(None, tmp_path)
+    assert "pusupu calibrate examples/calibration.toml" in without
+
+
+def test_a_folder_without_a_calibration_is_a_named_error(tmp_path):
+    with pytest.raises(InputError, match="cannot read .*calibration.json"):
+        read_calibration(tmp_path)
+    (tmp_path / "calibration.json").write_text('{"fits": []}', encoding="utf-8")
+    with pytest.raises(InputError, match="is not a calibration's result"):
+        read_calibration(tmp_path)
+    assert main(["reproduce", "--quick", "--out", str(tmp_path / "r"), "--calibration",
+                 str(tmp_path)]) == 2
+    assert not (tmp_path / "r").exists()  # refused before the run
+
+
+def test_a_calibration_resumes_without_recomputing_and_its_rows_re_run(tiny, capsys):
+    spec, out, first = tiny
     n = first.computed
     assert n > 0 and (out / "calibration.json").exists()
     again = run_calibration(spec, out=out, serial=True, progress=False, figure=False)

@@ -763,6 +763,9 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
     _setting(p, "trajectory", help="desired path of the closed-loop stages (controllers, delay, "
              "claim map): a shipped trajectory or a TOML/CSV file")
     _params(p)
+    p.add_argument("--calibration", default=None, metavar="DIR",
+                   help="the folder of a finished 'pusupu calibrate' run, for the report's "
+                   "section 'Which explanation of Table 1 survives' (default: none)")
     _json_flag(p, "print results.json to stdout")
 
 
@@ -770,17 +773,20 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
          _reproduce_args)
 def _reproduce(args: argparse.Namespace) -> int:
     from .report import REPORT_FILES, write_report
+    from .report.calibration_section import read_calibration
     from .studies.reproduction import reproduce
 
     def say(line: str) -> None:
         print(line, file=sys.stderr if args.json else sys.stdout, flush=True)
 
+    if args.calibration is not None:
+        read_calibration(args.calibration)  # a bad folder fails before the run
     folder = OutputFolder(args.out, "reproduce", force=args.force, inputs=(args.params,),
                           planned=REPORT_FILES)
     with folder:
         rep = reproduce(_robot(args), quick=args.quick, progress=say, engine=args.engine,
                         trajectory=args.trajectory)
-        results = write_report(rep, folder, progress=say)
+        results = write_report(rep, folder, progress=say, calibration=args.calibration)
     if args.json:
         _print_json(results)
     return 0

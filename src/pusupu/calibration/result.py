@@ -155,7 +155,8 @@ class CalibrationResult:
                 "survivors": [f.name for f in self.survivors],
                 "positive_control": [c.to_dict() for c in self.control],
                 "out_dir": str(self.out_dir), "computed": self.computed, "reused": self.reused,
-                "wall_s": self.wall_s}
+                "wall_s": self.wall_s, "table_md": self.table(),
+                "control_table_md": self.control_table(), "conclusion": self.conclusion()}
 
     def table(self) -> str:
         """Markdown table: family, residual, parameters, Fig. 12, pattern, identifiable."""

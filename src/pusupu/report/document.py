@@ -23,9 +23,11 @@ from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
 from ..visualization import export_html
+from .calibration_section import calibration_section, read_calibration
 from .figures import (
     CLAIM_FIGURES,
     COMPARISON_FIGURES,
+    FIGURE_FILES,
     IDENTIFICATION_FIGURES,
     REDUNDANCY_FIGURES,
     SMITH_FIGURES,
@@ -78,7 +80,7 @@ REPORT_STAGES = ("animation", "report")
 REPORT_FILES = ("report.md", "index.html", "results.json", "animation.html", "ts_models.npz",
                 *(f"{c}.npz" for c in CONTROLLERS), *TRAJECTORY_FIGURES, *IDENTIFICATION_FIGURES,
                 *COMPARISON_FIGURES, *SMITH_FIGURES, *WORKSPACE_FIGURES, *CLAIM_FIGURES,
-                *REDUNDANCY_FIGURES, *doc_pages())
+                *REDUNDANCY_FIGURES, FIGURE_FILES["calibration"], *doc_pages())
 
 
 def _images(paths: list[Path]) -> str:
@@ -412,7 +414,8 @@ def _findings(rep: Reproduction, r: dict, titles: dict[int, str]) -> list[str]:
 
 
 def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproduction",
-                 progress: Callable[[str], None] | None = None, *, force: bool = False) -> dict:
+                 progress: Callable[[str], None] | None = None, *, force: bool = False,
+                 calibration: str | Path | None = None) -> dict:
     """Write the report of a reproduction.
 
     Args:
@@ -421,6 +424,8 @@ def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproducti
             (so that a bad folder fails before the computation).
         progress: Called with a line of text at each stage start and end.
         force: Overwrite files in ``out`` that pusupu did not write (a path ``out`` only).
+        calibration: A finished calibration's folder for the section "Which explanation
+            survives" (:mod:`pusupu.report.calibration_section`), or ``None``.
 
     Returns:
         The results dict with its run manifest (also written to ``out/results.json``).
@@ -428,17 +433,20 @@ def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproducti
     Raises:
         OutputError: ``out`` is a file, unwritable, or holds files of the report's names that
             pusupu did not write (without ``force``).
+        InputError: ``calibration`` holds no calibration result.
     """
+    if calibration is not None:
+        read_calibration(calibration)  # before anything is written
     folder = out if isinstance(out, OutputFolder) else OutputFolder(
         out, "reproduce", force=force, planned=REPORT_FILES)
     with folder:
-        results = _write(rep, folder, progress)
+        results = _write(rep, folder, progress, calibration)
     assert folder.manifest is not None
     return {**results, "manifest": folder.manifest.to_dict()}
 
 
 def _write(rep: Reproduction, folder: OutputFolder,
-           progress: Callable[[str], None] | None) -> dict:
+           progress: Callable[[str], None] | None, calibration: str | Path | None) -> dict:
     out = folder.path
     say = progress or (lambda s: None)
     total = len(STAGES) + len(REPORT_STAGES)
@@ -473,6 +481,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
     sections.append(_workspace_section(rep, out))
     sections.append(_claim_section(rep, out))
     sections.append(_redundancy_section(rep, out))
+    sections.append(calibration_section(calibration, out))
     if rep.notices:
         sections.append(("Notices raised during the run",
                          "\n".join(f"* {n}" for n in rep.notices)))

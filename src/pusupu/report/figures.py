@@ -34,6 +34,7 @@ FIGURE_FILES = {
     "workspace_volume": "workspace_volume.png",
     "claim_map": "claim_map.png",
     "redundancy": "redundancy_internal_force.png",
+    "calibration": "calibration.png",
 }
 #: The caption of each figure in the report (what it shows and how to read it).
 FIGURE_CAPTIONS = {
@@ -81,6 +82,13 @@ FIGURE_CAPTIONS = {
                   "included), drives saturating at their current limit; rigid and compliant "
                   "transmissions. All-position control grows with the misfit; the hybrid schemes "
                   "stay at their force loop's error.",
+    "calibration": "No paper figure: which explanation of Table 1 survives. (a) Each "
+                   "hypothesis's best distance to the paper's twelve E values (RMS of ln "
+                   "E/E_paper; green: the paper's pattern reproduced; hatched: Fig. 12's 1.5 mm "
+                   "broken). (b) The paper's E values and the closest fit's. (c) Each "
+                   "parameter's profile: the objective along it, the others at the best point; "
+                   "a parameter is identified where its profile rises above the dotted line "
+                   "over most of its range",
 }
 #: What each figure shows, for a reader who cannot see it (the image's alt text).
 FIGURE_ALT = {
@@ -115,6 +123,8 @@ FIGURE_ALT = {
                  "at each claim-map point, with the mean improvement in each cell",
     "redundancy": "Internal force against assembly-error size for each controller, rigid and "
                   "compliant transmissions",
+    "calibration": "Three panels: each hypothesis's best residual as a bar, the paper's twelve "
+                   "E values against the closest fit's, and each parameter's residual profile",
 }
 #: The files each figure function writes (checked against an output folder before a run).
 TRAJECTORY_FIGURES = (FIGURE_FILES["fig7"],)
