@@ -60,7 +60,7 @@ class FamilyFit:
         best: The best parameters, setting -> value.
         distance: The best point's :class:`~pusupu.calibration.objective.Distance`.
         profiles: One per parameter (empty when the spec asks for none).
-        evaluations: Points of the search (each one a claim point per seed).
+        evaluations: Points evaluated, search and profiles (each a claim point per seed).
         failed: Search points whose runs failed (diverged).
         settings_files: The best point's settings files (``pusupu compare --settings``), one
             per assembly-error seed (the row's E is their mean).

@@ -111,6 +111,10 @@ class _Points:
         self._stack.close()
 
 
+#: Most times the profiles are redrawn through a better point they found.
+PROFILE_PASSES = 3
+
+
 def _settings(family: Family, values: dict[str, float], seed: int) -> SimulationSettings:
     kw: dict[str, Any] = dict(family.fixed)
     for name, v in values.items():
@@ -152,17 +156,30 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path) -> 
     if not np.isfinite(trace.objective[trace.best]):
         raise InputError(f"calibration {family.name}: every one of its {trace.u.shape[0]} "
                          f"points diverged; narrow its [bounds]")
-    best_u = trace.u[trace.best]
-    best = _values(family.parameters, best_u)
-    res = pts.results([pts.point(_settings(family, best, s)) for s in seeds])
-    dist = distance(average_columns([r.metrics for r in res]), spec.slider_error_bound)
-    profiles = []
-    if spec.profile_points:
+    best_u, best_f = trace.u[trace.best], float(trace.objective[trace.best])
+    evaluations = int(trace.u.shape[0])
+    profiles: list[Profile] = []
+    # A profile point better than the best becomes the best, and the profiles are redrawn
+    # through it (at most PROFILE_PASSES times, so that a row's profiles pass through its best
+    # point unless the passes ran out).
+    for _ in range(PROFILE_PASSES if spec.profile_points else 0):
+        profiles, better = [], None
         for j, p in enumerate(family.parameters):
             u = profile_coordinates(best_u, j, spec.profile_points)
             f = evaluate(u)
+            evaluations += len(u)
             profiles.append(Profile(p.name, np.array([p.value(x) for x in u[:, j]]), f,
-                                    dist.objective))
+                                    best_f))
+            k = int(np.argmin(f))
+            if f[k] < best_f and (better is None or f[k] < better[1]):
+                better = (u[k], float(f[k]))
+        if better is None:
+            break
+        best_u, best_f = better
+    best = _values(family.parameters, best_u)
+    res = pts.results([pts.point(_settings(family, best, s)) for s in seeds])
+    dist = distance(average_columns([r.metrics for r in res]), spec.slider_error_bound)
+    profiles = [dataclasses.replace(p, best_objective=dist.objective) for p in profiles]
     folder = out_dir / "settings"
     folder.mkdir(parents=True, exist_ok=True)
     files = []
@@ -177,7 +194,7 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path) -> 
         write_settings_file(_settings(family, best, s), path, comment, only_changed=True)
         files.append(str(path))
     return FamilyFit(name=family.name, title=family.title, best=best, distance=dist,
-                     profiles=tuple(profiles), evaluations=int(trace.u.shape[0]),
+                     profiles=tuple(profiles), evaluations=evaluations,
                      failed=failed, settings_files=tuple(files))
 
 
