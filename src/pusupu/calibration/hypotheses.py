@@ -90,7 +90,7 @@ HYPOTHESES: dict[str, Hypothesis] = {h.key: h for h in (
                (Parameter("friction_coulomb", 0.0, 100.0),
                 Parameter("friction_viscous", 0.0, 3000.0))),
     Hypothesis("H4", "cold start: no branch-6 force until its first command arrives",
-               (Parameter("delay", 0.0, 0.4),), {"delay_initial": "zero"}),
+               (Parameter("delay", 0.0, 1.0),), {"delay_initial": "zero"}),
     Hypothesis("H5", "force-PI gains in other units (scale on K_P, K_I)",
                (Parameter("force_gain_scale", 0.1, 1000.0, log=True),)),
     Hypothesis("H6", "assembly errors of the plant",

@@ -156,12 +156,14 @@ class CalibrationResult:
                 "positive_control": [c.to_dict() for c in self.control],
                 "out_dir": str(self.out_dir), "computed": self.computed, "reused": self.reused,
                 "wall_s": self.wall_s, "table_md": self.table(),
+                "branch_table_md": self.branch_table(),
                 "control_table_md": self.control_table(), "conclusion": self.conclusion()}
 
     def table(self) -> str:
         """Markdown table: family, residual, parameters, Fig. 12, pattern, identifiable."""
         lines = ["| hypothesis | best residual (RMS ln E/E_paper) | parameters | Fig. 12 "
-                 "holds | pattern reproduced | identifiable |", "|---|---|---|---|---|---|"]
+                 "holds | pattern reproduced | largest at start and end (fuzzy-PI, force-PI) | "
+                 "identifiable |", "|---|---|---|---|---|---|---|"]
         for f in self.fits:
             params = ", ".join(f"{k} = {v:.4g}" for k, v in f.best.items())
             ident = {None: "not profiled", True: "yes", False: "no"}[f.identifiable]
@@ -172,7 +174,19 @@ class CalibrationResult:
             lines.append(f"| {f.name}: {f.title} | {d.residual:.3f} | {params} | "
                          f"{'yes' if d.fig12_holds else 'no'} "
                          f"({1e3 * d.slider_error:.2f} mm) | {'yes' if d.pattern else 'no'} | "
+                         f"{', '.join('yes' if b else 'no' for b in d.beginning_and_end)} | "
                          f"{ident} |")
+        return "\n".join(lines)
+
+    def branch_table(self) -> str:
+        """Markdown table: each family's best E_T and E_P per branch beside the paper's."""
+        head = " | ".join(f"T{i}" for i in range(1, 7)) + " | " + " | ".join(
+            f"P{i}" for i in range(1, 7))
+        lines = [f"| E [N] | {head} |", "|---|" + "---|" * 12,
+                 "| paper | " + " | ".join(f"{x:.2f}" for x in PAPER_E) + " |"]
+        for f in self.fits:
+            e = np.concatenate([f.distance.E_T, f.distance.E_P])
+            lines.append(f"| {f.name} | " + " | ".join(f"{x:.2f}" for x in e) + " |")
         return "\n".join(lines)
 
     def control_table(self) -> str:

@@ -263,6 +263,7 @@ def run_calibration(spec_path: str | Path, workers: int | None = None,
     atomic_write_text(out_dir / "calibration.json", dumps(result.to_dict()) + "\n")
     atomic_write_text(out_dir / "calibration.md", f"# {spec.name}: which explanation of "
                       f"Table 1 survives\n\n{result.table()}\n\n{result.conclusion()}\n\n"
+                      f"## Each row's E per branch\n\n{result.branch_table()}\n\n"
                       f"## Positive control\n\n{result.control_table()}\n")
     if figure and fits:
         from .figure import calibration_figure

@@ -34,7 +34,8 @@ def read_calibration(folder: str | Path) -> dict:
                          f"folder of a finished 'pusupu calibrate' run") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"--calibration: {path} is not JSON ({exc})") from None
-    missing = [k for k in ("fits", "table_md", "conclusion", "control_table_md", "wall_s")
+    missing = [k for k in ("fits", "table_md", "branch_table_md", "conclusion",
+                           "control_table_md", "wall_s")
                if not isinstance(data, dict) or k not in data]
     if missing:
         raise InputError(f"--calibration: {path} is not a calibration's result (no {missing}; "
@@ -73,6 +74,7 @@ def calibration_section(folder: str | Path | None, out: Path) -> tuple[str, str]
             "(distance: the RMS over them of ln(E_ours / E_paper); Fig. 12's 1.5 mm slider "
             "bound as a penalty), with a deterministic batch search on Dask, and profiled each "
             "parameter (identified: fewer than half of its profile within 0.1 of the best).\n\n"
-            f"{data['table_md']}\n\n**{data['conclusion']}**\n\n"
+            f"{data['table_md']}\n\n**{data['conclusion']}**\n\nEach row's best E per "
+            f"branch beside the paper's:\n\n{data['branch_table_md']}\n\n"
             "Positive control, the paper's own rationale (the pose carries information the "
             "branch-6 force loop lacks):\n\n" + data["control_table_md"] + image)
