@@ -151,6 +151,27 @@ def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
     return np.stack(cols, axis=2), G
 
 
+def parameter_forces(robot: Robot, theta: np.ndarray, pose: np.ndarray, vel: np.ndarray,
+                     acc: np.ndarray) -> np.ndarray:
+    r"""Minimum-norm slider forces (N, 6) [N] of a robot whose parameters are ``theta``.
+
+    :math:`F = G^T (G G^T)^{-1} Y \theta` with :math:`G = J_H^T`: the forces of
+    :math:`J_H^T F = Y \theta` with no component along n.
+
+    Args:
+        robot: The robot (its geometry; its masses are not used).
+        theta: Parameters (p,) in :data:`PARAMETER_NAMES` order (units of
+            :data:`PARAMETER_UNITS`).
+        pose: Poses (N, 5) [m, rad].
+        vel: Task rates (N, 5) [m/s, rad/s].
+        acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+    """
+    Y, G = kane_regressor(robot, pose, vel, acc)
+    Q = Y @ np.asarray(theta, dtype=float)
+    lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2), Q[..., None])[..., 0]
+    return np.einsum("nji,nj->ni", G, lam)
+
+
 @dataclass(frozen=True)
 class ParameterEstimate:
     """One estimated dynamic parameter.
@@ -275,9 +296,7 @@ class PhysicsModel:
 
     def predict(self, pose: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> np.ndarray:
         """Minimum-norm slider forces (N, 6) [N]: no internal component along n."""
-        Q, G = self.generalized_forces(pose, vel, acc)
-        lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2), Q[..., None])[..., 0]
-        return np.einsum("nji,nj->ni", G, lam)
+        return parameter_forces(self.robot, self.theta, pose, vel, acc)
 
     def estimates(self) -> dict[str, ParameterEstimate]:
         """Every parameter by name, with its standard error and nominal value."""
