@@ -109,7 +109,7 @@ def test_loader_converts_header_units_and_derives_rates(robot, tmp_path):
     inner = slice(k, tr.t.size - k)
     np.testing.assert_allclose(m.poses, tr.pose[inner], atol=1e-6)
     np.testing.assert_allclose(m.vel, tr.vel[inner], atol=1e-4 * np.abs(tr.vel).max())
-    # The 10.5 Hz smoother attenuates the fastest coordinate's acceleration by ~1 %.
+    # The 6.9 Hz smoother attenuates the fastest coordinate's acceleration by ~1 %.
     np.testing.assert_allclose(m.acc, tr.acc[inner], atol=SG_ACC_RTOL * np.abs(tr.acc).max())
     assert m.source == "forces" and not m.resampled and m.filter["delay_s"] == 0.0
 

@@ -19,11 +19,9 @@ median step) are resampled linearly onto the median step, and the result says so
 Velocities and accelerations come from the logged positions by a Savitzky–Golay filter
 (:data:`SG_WINDOW` samples, polynomial order :data:`SG_ORDER`; the pose itself and the forces
 are smoothed by the same filter so that every signal sees the same frequency response). The
-filter is centred, so it has no delay (zero phase); its -3 dB bandwidth is about
-:math:`f_c \approx (p + 1) / (3.2 M - 4.6)\, f_s` for a window of 2M + 1 samples and order p
-(R. W. Schafer, "What is a Savitzky-Golay filter?", IEEE Signal Processing Magazine 28(4),
-2011): 10.5 Hz at 200 Hz with the defaults. The first and last M samples, where the filter
-would extrapolate, are dropped.
+filter is centred, so it has no delay (zero phase); its -3 dB bandwidth, from its frequency
+response (:func:`sg_bandwidth`), is 6.9 Hz at 200 Hz with the defaults. The first and last M
+samples (the window is 2M + 1), where the filter would extrapolate, are dropped.
 """
 
 from __future__ import annotations
@@ -215,9 +213,22 @@ def _pose_from_sliders(robot: Robot, s: np.ndarray, iterations: int = 12) -> np.
 
 
 def sg_bandwidth(window: int, order: int, dt: float) -> float:
-    """Approximate -3 dB bandwidth [Hz] of a Savitzky–Golay smoother (Schafer 2011)."""
-    M = (window - 1) / 2
-    return (order + 1) / (3.2 * M - 4.6) / dt
+    """The -3 dB bandwidth [Hz] of the Savitzky–Golay smoother, from its frequency response.
+
+    (Schafer's closed form (p + 1) / (3.2 M - 4.6), which this module used to quote, read as a
+    fraction of the sampling rate gives 18.4 Hz for the defaults at 200 Hz; the response
+    itself crosses -3 dB at 6.9 Hz.)
+
+    Args:
+        window: Window [samples] (odd).
+        order: Polynomial order.
+        dt: Sampling period [s].
+    """
+    from scipy.signal import freqz, savgol_coeffs
+
+    f, h = freqz(savgol_coeffs(window, order), worN=1 << 14, fs=1.0 / dt)
+    below = np.flatnonzero(np.abs(h) < 1.0 / math.sqrt(2.0))
+    return float(f[below[0]]) if below.size else 0.5 / dt
 
 
 def load_measured_data(path: str | Path, robot: Robot, window: int = SG_WINDOW,
