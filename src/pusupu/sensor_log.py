@@ -10,14 +10,18 @@ from __future__ import annotations
 
 import csv
 import io
+import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .description.robot import Robot
+from .dynamics import KaneModel
 from .errors import InputError
 from .io import atomic_write_text
+from .measured_data import MeasuredData, load_measured_data
 
 #: First line of every log pusupu writes (a comment the loader skips; marks the file as ours).
 LOG_MARKER = "# pusupu sensor log"
@@ -57,6 +61,12 @@ class SensorModels:
                 "load_cell_noise_N": self.load_cell_noise, "seed": self.seed}
 
 
+#: Sensors that measure exactly (2^52 counts: the encoders' quantum is below double precision
+#: at the stroke; no current or load-cell noise or bias).
+IDEAL_SENSORS = SensorModels(encoder_counts=2 ** 52, current_noise=0.0, load_cell_bias=0.0,
+                             load_cell_noise=0.0)
+
+
 def measure(robot: Robot, t: np.ndarray, sliders: np.ndarray, currents: np.ndarray,
             forces: np.ndarray, sensors: SensorModels) -> dict[str, np.ndarray]:
     """Measured signals from the true ones (each (M, 6), SI units): encoders, currents, cells."""
@@ -85,3 +95,91 @@ def write_log(path: str | Path, signals: dict[str, np.ndarray]) -> Path:
     w.writerow(header)
     w.writerows([[repr(float(v)) for v in row] for row in data])
     return atomic_write_text(p, buf.getvalue())
+
+
+@dataclass(frozen=True)
+class NoiseFloor:
+    """What the sensors' noise adds to a model's residual on a log, and that residual.
+
+    Attributes:
+        floor: RMS per branch (6,) [N] of the noise's own contribution: the residual of the
+            model on the log minus its residual on the same run measured by ideal sensors,
+            both through the loader's filter and projected off n. It holds the load cells'
+            bias and white noise through the smoother and the encoders' quantum through the
+            differentiators and the model.
+        rmse: The model's RMS residual per branch (6,) [N] on the log.
+        ideal_rmse: Its RMS residual per branch (6,) [N] on the ideal log (model and filter
+            error, no noise).
+        corr_acceleration: Correlation per branch (6,) of the residual with the slider's
+            acceleration [-].
+        corr_velocity: Same with the slider's velocity [-].
+    """
+
+    floor: np.ndarray
+    rmse: np.ndarray
+    ideal_rmse: np.ndarray
+    corr_acceleration: np.ndarray
+    corr_velocity: np.ndarray
+
+    @property
+    def ratio(self) -> float:
+        """Mean residual over mean floor [-]."""
+        return float(self.rmse.mean() / self.floor.mean())
+
+    def to_dict(self) -> dict:
+        """JSON-friendly dict."""
+        return {"floor_N": self.floor.tolist(), "mean_floor_N": float(self.floor.mean()),
+                "rmse_N": self.rmse.tolist(), "mean_rmse_N": float(self.rmse.mean()),
+                "ideal_sensors_rmse_N": self.ideal_rmse.tolist(),
+                "mean_ideal_sensors_rmse_N": float(self.ideal_rmse.mean()),
+                "ratio": self.ratio,
+                "residual_correlation": {"slider_acceleration": self.corr_acceleration.tolist(),
+                                         "slider_velocity": self.corr_velocity.tolist()}}
+
+
+def noise_floor(robot: Robot, t: np.ndarray, sliders: np.ndarray, currents: np.ndarray,
+                forces: np.ndarray, sensors: SensorModels,
+                predict: Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray],
+                window: int, order: int) -> NoiseFloor:
+    """The noise floor of a run's log for a model, and the model's residual there.
+
+    The run is measured twice, by ``sensors`` and by :data:`IDEAL_SENSORS`; both logs go
+    through the file and the loader (:func:`~pusupu.measured_data.load_measured_data`) with
+    the same filter. Residuals are of the forces projected off n, as
+    ``identify --data`` scores them.
+
+    Args:
+        robot: The model robot.
+        t: The run's times (M,) [s].
+        sliders: Its true slider positions (M, 6) [m].
+        currents: Its true currents (M, 6) [A].
+        forces: Its true screw forces (M, 6) [N].
+        sensors: The log's sensors.
+        predict: The model: (pose, rate, acceleration), each (N, 5), to forces (N, 6) [N].
+        window: Savitzky–Golay window [samples].
+        order: Its order.
+    """
+    kane = KaneModel(robot)
+
+    def residual(log: MeasuredData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        _, _, mot = kane.generalized_forces(log.poses, log.vel, log.acc)
+        n = kane.inverse_dynamics(log.poses, log.vel, log.acc).internal_direction
+        e = log.forces - predict(log.poses, log.vel, log.acc)
+        return e - np.einsum("nk,nk->n", e, n)[:, None] * n, mot.sliders_ddot, mot.sliders_dot
+
+    with tempfile.TemporaryDirectory(prefix="pusupu-floor-") as tmp:
+        out = []
+        for name, sens in (("noisy", sensors), ("ideal", IDEAL_SENSORS)):
+            path = Path(tmp) / f"{name}.csv"
+            write_log(path, measure(robot, t, sliders, currents, forces, sens))
+            out.append(residual(load_measured_data(path, robot, window, order)))
+    (r, acc, vel), (r0, _, _) = out
+
+    def rms(x: np.ndarray) -> np.ndarray:
+        return np.sqrt(np.mean(x * x, axis=0))
+
+    def corr(x: np.ndarray) -> np.ndarray:
+        return np.array([np.corrcoef(r[:, i], x[:, i])[0, 1] for i in range(6)])
+
+    return NoiseFloor(floor=rms(r - r0), rmse=rms(r), ideal_rmse=rms(r0),
+                      corr_acceleration=corr(acc), corr_velocity=corr(vel))
