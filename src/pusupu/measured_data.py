@@ -20,7 +20,7 @@ Velocities and accelerations come from the logged positions by a Savitzky–Gola
 (:data:`SG_WINDOW` samples, polynomial order :data:`SG_ORDER`; the pose itself and the forces
 are smoothed by the same filter so that every signal sees the same frequency response). The
 filter is centred, so it has no delay (zero phase); its -3 dB bandwidth, from its frequency
-response (:func:`sg_bandwidth`), is 6.9 Hz at 200 Hz with the defaults. The first and last M
+response (:func:`sg_bandwidth`), is 14.3 Hz at 200 Hz with the defaults. The first and last M
 samples (the window is 2M + 1), where the filter would extrapolate, are dropped.
 """
 
@@ -57,8 +57,12 @@ _QUANTITY = {"t": "time", **{c: "length" for c in ("x", "y", "z", *SLIDER_COLUMN
              **{c: "current" for c in CURRENT_COLUMNS}}
 #: Relative deviation of a time step from the median above which the log is resampled.
 UNIFORM_RTOL = 1e-3
-#: Savitzky–Golay window [samples] (odd) and polynomial order.
-SG_WINDOW = 31
+#: Savitzky–Golay window [samples] (odd) and polynomial order. Window 15 at 200 Hz (-3 dB at
+#: 14 Hz): the closed loop's forces and motion have content at 5-20 Hz that a narrower filter
+#: distorts differently in the smoother and the differentiators. On a 10 s log of the
+#: mismatched plant with ideal sensors the physics model's held-out residual was 0.45 N with
+#: window 61, 0.24 N with 31, 0.15 N with 21 and 0.10 N with 15 (docs/identification.md).
+SG_WINDOW = 15
 SG_ORDER = 3
 _HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[\s*([^\]]*?)\s*\])?\s*$")
 

@@ -49,9 +49,10 @@ from ..description.robot import Robot
 from ..description.trajectory_file import desired_path
 from ..dynamics import KaneModel
 from ..identification.exceptions import IdentificationWarning
+from ..measured_data import SG_ORDER, SG_WINDOW
 from ..physics_regressor import PARAMETER_NAMES, nominal_parameters, parameter_forces
-from ..sensor_log import SensorModels, measure, write_log
-from ..simulation import SimulationSettings, simulate
+from ..sensor_log import NoiseFloor, SensorModels, measure, noise_floor, write_log
+from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..simulation.engines import get_engine, resolve_engine
 from ..simulation.run import assemble
 from ..simulation.scenario import build_scenario
@@ -147,10 +148,16 @@ class TrainingRun:
     order: int
 
 
+#: The held-out log of each simulated training set (10 s, the next seed's sensors).
+TEST_TRAJECTORY = "validation"
+#: The issue's goal on noisy logs: the physics model's held-out RMSE within this factor of the
+#: noise floor [-].
+FLOOR_GOAL = 1.2
 #: The training logs: the task's own path (10 s, 200 Hz, the default filter), and the
-#: built-in excitation (10 s, logged at 1 kHz, window 101 order 5: docs/identification.md).
-TRAINING_RUNS = (TrainingRun("reference", "reference", 10.0, 0.005, 31, 3),
-                 TrainingRun("excitation", "excitation", 10.0, 0.001, 101, 5))
+#: built-in excitation (10 s, logged at 1 kHz, window 51 order 5, -3 dB at 33 Hz: its 0.6-1.8 Hz
+#: harmonics need order 5, docs/identification.md).
+TRAINING_RUNS = (TrainingRun("reference", "reference", 10.0, 0.005, SG_WINDOW, SG_ORDER),
+                 TrainingRun("excitation", "excitation", 10.0, 0.001, 51, 5))
 
 
 class PathFeedback:
@@ -282,7 +289,8 @@ class InLoopStudy:
         runs: ``runs[set][model][role]``: set a training set's name (``"-"`` for the models
             with no fit: ``kane``, ``static``).
         identified: The identification study of each training set.
-        plant_mass: The physics model's platform mass of each set [kg].
+        floors: Per simulated training set, the physics model on its held-out log against
+            that log's noise floor (:func:`~pusupu.sensor_log.noise_floor`).
         wall_s: Wall time of the study [s].
     """
 
@@ -291,6 +299,7 @@ class InLoopStudy:
     trajectory: str
     runs: dict[str, dict[str, dict[str, LoopRun]]] = field(repr=False)
     identified: dict[str, DataIdentificationStudy] = field(repr=False)
+    floors: dict[str, NoiseFloor] = field(repr=False)
     wall_s: float
 
     def baseline(self, role: str = "feedforward") -> LoopRun:
@@ -314,8 +323,13 @@ class InLoopStudy:
                          for m, by_r in by_m.items()} for s, by_m in self.runs.items()},
             "training": {s: {"logs": list(st.logs),
                              "platform_mass": st.physics.estimates()["platform_mass"].to_dict(),
+                             "rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
+                                        for m, by in st.errors.items()},
                              "mean_rmse_N": {m: {r: e.mean_rmse for r, e in by.items()}
-                                             for m, by in st.errors.items()}}
+                                             for m, by in st.errors.items()},
+                             **({"noise_floor": self.floors[s].to_dict(),
+                                 "goal_within_1_2x_floor": self.floors[s].ratio <= FLOOR_GOAL}
+                                if s in self.floors else {})}
                          for s, st in self.identified.items()},
             "goal_feedforward_lowers_E6": self.goal(), "wall_s": self.wall_s,
         }
@@ -338,17 +352,28 @@ class InLoopStudy:
         return "\n".join(rows)
 
 
-def _simulate_log(robot: Robot, plant: PlantMismatch, run: TrainingRun, folder: Path,
-                  seed: int) -> Path:
-    """The plant's closed loop on the run's trajectory, through the sensors into a log file."""
-    s = plant.settings(robot, SimulationSettings(trajectory=run.trajectory,
-                                                 duration=run.duration,
+def _simulate_log(robot: Robot, plant: PlantMismatch, run: TrainingRun, trajectory: str,
+                  path: Path, seed: int) -> SimulationResult:
+    """The plant's closed loop on a trajectory, through the sensors into a log file."""
+    s = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=run.duration,
                                                  record_dt=run.record_dt, seed=seed))
     res = simulate(robot, s)
-    path = folder / f"{run.name}.csv"
     write_log(path, measure(robot, res.t, res.sliders, res.currents, res.forces_actual,
                             SensorModels(seed=seed)))
-    return path
+    return res
+
+
+def _identify_run(robot: Robot, plant: PlantMismatch, run: TrainingRun, folder: Path,
+                  seed: int) -> tuple[DataIdentificationStudy, NoiseFloor]:
+    """Fit on the run's log, score on a held-out log (``TEST_TRAJECTORY``), and its floor."""
+    train, test = folder / f"{run.name}.csv", folder / f"{run.name}_test.csv"
+    _simulate_log(robot, plant, run, run.trajectory, train, seed)
+    res = _simulate_log(robot, plant, run, TEST_TRAJECTORY, test, seed + 1)
+    study = identify_from_data(robot, [train], [test], window=run.window, order=run.order)
+    floor = noise_floor(robot, res.t, res.sliders, res.currents, res.forces_actual,
+                        SensorModels(seed=seed + 1), study.physics.predict, run.window,
+                        run.order)
+    return study, floor
 
 
 def _run(robot: Robot, settings: SimulationSettings, setpoint: np.ndarray,
@@ -398,13 +423,13 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
     """
     t_start = time.perf_counter()
     plant = PlantMismatch() if plant is None else plant
+    floors: dict[str, NoiseFloor] = {}
     if identified is None:
         identified = {}
         with tempfile.TemporaryDirectory(prefix="pusupu-in-loop-") as tmp:
             for i, tr in enumerate(training):
-                log = _simulate_log(robot, plant, tr, Path(tmp), seed + i)
-                identified[tr.name] = identify_from_data(robot, [log], window=tr.window,
-                                                         order=tr.order)
+                identified[tr.name], floors[tr.name] = _identify_run(
+                    robot, plant, tr, Path(tmp), seed + 2 * i)
     base = plant.settings(robot, SimulationSettings(trajectory=trajectory))
     spec = desired_path(robot, trajectory)
     sc0 = build_scenario(robot, dataclasses.replace(base, controller="force-pi"))
@@ -436,7 +461,8 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
                 "feedback": dataclasses.replace(fb, model=m, role="feedback",
                                                 linearisation_error=lin_err)}
     return InLoopStudy(robot=robot, plant=plant, trajectory=trajectory, runs=runs,
-                       identified=identified, wall_s=time.perf_counter() - t_start)
+                       identified=identified, floors=floors,
+                       wall_s=time.perf_counter() - t_start)
 
 
 @dataclass(frozen=True, eq=False)
