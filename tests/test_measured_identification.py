@@ -36,6 +36,10 @@ RLS_MASS_RTOL = 0.015
 #: Acceleration error of the default Savitzky–Golay filter on the reference path, relative to
 #: the largest acceleration [-] (measured 0.8 %: the smoother's gain at beta's frequency).
 SG_ACC_RTOL = 1.5e-2
+#: The branch-6 error of a physics model fitted on a noise-free Kane log against Kane's own
+#: model in the loop [N]: the filter's ~1 % acceleration bias moves the fitted masses
+#: (measured 8e-4 N).
+FILTER_BIAS_N = 5e-3
 #: Round-off of a linear identity over Kane's forces of ~1e3 N [N].
 ROUNDOFF_N = 1e-9
 
@@ -235,3 +239,101 @@ def test_rls_with_forgetting_tracks_a_plant_whose_platform_gets_heavier(robot, t
     n = parts[0].t.size
     assert track.theta[n - 1, i] == pytest.approx(m0, rel=RLS_MASS_RTOL)
     assert track.theta[-1, i] == pytest.approx(1.1 * m0, rel=RLS_MASS_RTOL)
+
+
+# --------------------------------------------------------------------------- in the loop
+def test_parameter_forces_of_the_nominal_parameters_are_kanes(robot):
+    """The regressor's min-norm forces with the nominal parameters are Kane's u*."""
+    from pusupu.physics_regressor import parameter_forces
+
+    tr = reference_trajectory(robot)
+    k = slice(0, None, 37)
+    F = parameter_forces(robot, nominal_parameters(robot), tr.pose[k], tr.vel[k], tr.acc[k])
+    ref = KaneModel(robot).inverse_dynamics(tr.pose[k], tr.vel[k], tr.acc[k]).forces
+    np.testing.assert_allclose(F, ref, atol=ROUNDOFF_N)
+
+
+def test_noise_floor_is_zero_for_ideal_sensors_and_the_filtered_noise_for_load_cells(robot):
+    """Ideal sensors: floor 0; white load-cell noise: sigma x the smoother's gain x sqrt(5/6).
+
+    The projection off n leaves 5 of 6 dimensions (pooled over the branches, to sampling error).
+    """
+    from scipy.signal import savgol_coeffs
+
+    from pusupu.sensor_log import IDEAL_SENSORS, noise_floor
+
+    tr = reference_trajectory(robot)
+    kane = KaneModel(robot)
+    s, _, _ = kane.slider_motion(tr.pose, tr.vel, tr.acc)
+    F = kane.inverse_dynamics(tr.pose, tr.vel, tr.acc).forces
+    i = F / robot.params.motor.force_per_amp
+
+    def predict(p, v, a):
+        return kane.inverse_dynamics(p, v, a).forces
+
+    ideal = noise_floor(robot, tr.t, s, i, F, IDEAL_SENSORS, predict, 31, 3)
+    np.testing.assert_allclose(ideal.floor, 0.0, atol=1e-12)
+    sigma = 0.5
+    white = noise_floor(robot, tr.t, s, i, F, SensorModels(encoder_counts=2 ** 52,
+                                                           current_noise=0.0,
+                                                           load_cell_bias=0.0,
+                                                           load_cell_noise=sigma), predict, 31, 3)
+    gain = float(np.sqrt(np.sum(savgol_coeffs(31, 3) ** 2)))  # the stated filter's
+    expected = sigma * gain * np.sqrt(5.0 / 6.0)
+    assert float(np.sqrt(np.mean(white.floor ** 2))) == pytest.approx(expected, rel=0.15)
+    assert white.ratio == pytest.approx(float(white.rmse.mean() / white.floor.mean()))
+
+
+def test_path_feedback_is_called_once_per_control_period(robot):
+    """Both engines call the fuzzy-PI's feedback once per step, which PathFeedback counts on."""
+    from pusupu.simulation.scenario import build_scenario
+    from pusupu.studies.identification_loop import PathFeedback
+
+    s = SimulationSettings(duration=0.2)
+    sc = build_scenario(robot, s)
+    kane = KaneModel(robot)
+    t = np.arange(sc.n_steps + 1) * sc.dt
+    from pusupu.description.trajectory_file import desired_path
+
+    p, v, a = desired_path(robot, "reference").evaluate(t)
+    for engine in ("python", "core"):
+        fb = PathFeedback(lambda q, qd, qdd: kane.inverse_dynamics(q, qd, qdd).forces[:, 5],
+                          p, v, a)
+        simulate(robot, s, fb, engine=engine)
+        assert fb.calls == sc.n_steps, engine
+
+
+def test_in_loop_with_the_nominal_plant_and_kane_logs_is_the_nominal_loop(robot, tmp_path,
+                                                                          capsys):
+    """`identify --data (Kane log) --in-loop`, unchanged plant: physics feed-forward = nominal.
+
+    The physics model of a Kane log is the nominal one, so its feed-forward run is the nominal
+    run, which is force-PI's own run; the static model's run follows its own setpoint.
+    """
+    from pusupu.simulation import run_metrics
+
+    _log(robot, tmp_path / "tr.csv")
+    assert main(["identify", "--data", str(tmp_path / "tr.csv"), "--in-loop", "--tool-mass",
+                 "0", "--friction-viscous", "0", "--friction-coulomb", "0", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    runs = d["in_loop"]["runs"]
+    assert set(runs) == {"-", "data"}
+    assert set(runs["data"]) == {"physics", "lpv", "ts", "affine"}
+    assert set(runs["-"]["kane"]) == {"feedforward", "feedback"}
+    nominal = runs["-"]["kane"]["feedforward"]
+    own = run_metrics(simulate(robot, SimulationSettings(controller="force-pi")))
+    np.testing.assert_allclose(nominal["E_nominal_N"], own.E, rtol=1e-12)
+    # On the unchanged plant the plant's forces are the nominal ones.
+    np.testing.assert_allclose(nominal["E_plant_N"], nominal["E_nominal_N"], rtol=1e-9)
+    phys = runs["data"]["physics"]["feedforward"]
+    np.testing.assert_allclose(phys["E_plant_N"], nominal["E_plant_N"], atol=FILTER_BIAS_N)
+    # The setpoint is the model's: the static model's run follows F(q, 0, 0), not Kane's.
+    static = runs["-"]["static"]["feedforward"]
+    assert static["E6_setpoint_N"] < static["E6_nominal_N"]
+    assert d["rmse_N"]["physics"]["train"]  # the data study's own keys are kept
+
+
+def test_identify_plant_options_need_in_loop(robot, tmp_path, capsys):
+    """--tool-mass without --in-loop is a setting error naming both."""
+    assert main(["identify", "--tool-mass", "3"]) == 2
+    assert "--in-loop" in capsys.readouterr().err

@@ -118,7 +118,7 @@ WORKERS = Option("workers", int, None, help="worker processes of a local Dask cl
 #: Fuzzy sets per input: at least 2 for a grid; past 50 no cell of 1400 training samples
 #: would hold more than one sample per input.
 PARTITION = Option("partitions", int, help="fuzzy sets per input", minimum=2, maximum=50)
-FILTER_WINDOW = Option("filter_window", int, 31, help="Savitzky-Golay window", minimum=5,
+FILTER_WINDOW = Option("filter_window", int, 15, help="Savitzky-Golay window", minimum=5,
                        maximum=100_001)
 FILTER_ORDER = Option("filter_order", int, 3, help="Savitzky-Golay order", minimum=2,
                       maximum=10)
@@ -550,13 +550,58 @@ def _identify_args(p: argparse.ArgumentParser) -> None:
                         "fits the physics, LPV T-S, T-S and affine models on it")
     p.add_argument("--test-data", action="append", default=[], metavar="FILE",
                    help="a measured log held out for scoring (repeatable; with --data)")
-    p.add_argument("--filter-window", type=argtype(FILTER_WINDOW), default=31,
+    p.add_argument("--filter-window", type=argtype(FILTER_WINDOW),
+                   default=FILTER_WINDOW.default,
                    help="Savitzky-Golay window of the logs' rates and accelerations [samples, "
-                        "odd] (default 31: 10.5 Hz at 200 Hz)")
+                        "odd] (default 15: -3 dB at 14 Hz at 200 Hz)")
     p.add_argument("--filter-order", type=argtype(FILTER_ORDER), default=3,
                    help="its polynomial order (default 3; 5 for fast excitations)")
+    p.add_argument("--in-loop", dest="in_loop", action="store_true",
+                   help="also run each identified model as branch 6's feed-forward and "
+                        "feedback on a mismatched simulated plant (the reference trajectory; "
+                        "without --data, the models are fitted on simulated logs of that "
+                        "plant: a 10 s reference run and a 10 s excitation run); JSON key "
+                        "'in_loop' (docs/identification.md)")
+    p.add_argument("--tool-mass", dest="plant_tool_mass", default=None,
+                   type=argtype(SETTINGS["tool_mass"]),
+                   help="with --in-loop: the plant's tool at the platform origin [kg] "
+                        "(default 10 %% of the platform mass)")
+    p.add_argument("--friction-viscous", dest="plant_viscous", default=None,
+                   type=argtype(SETTINGS["friction_viscous"]),
+                   help="with --in-loop: the plant's viscous slider friction [N s/m] "
+                        "(default 200)")
+    p.add_argument("--friction-coulomb", dest="plant_coulomb", default=None,
+                   type=argtype(SETTINGS["friction_coulomb"]),
+                   help="with --in-loop: the plant's Coulomb slider friction [N] (default 5)")
     _out(p, "folder for the models and the Fig. 9 PNG")
     _json_flag(p)
+
+
+def _identify_in_loop(args: argparse.Namespace, robot: Any,
+                      parts: tuple[int, ...] | None) -> int:
+    """``identify --in-loop``: the models on the mismatched plant's branch 6."""
+    from .description.urdf import robot_fingerprint
+    from .studies.identification import identify_from_data
+    from .studies.identification_loop import (
+        PLANT_COULOMB,
+        PLANT_VISCOUS,
+        DataAndLoop,
+        PlantMismatch,
+        in_loop_study,
+    )
+
+    plant = PlantMismatch(
+        tool_mass=args.plant_tool_mass,
+        friction_viscous=PLANT_VISCOUS if args.plant_viscous is None else args.plant_viscous,
+        friction_coulomb=PLANT_COULOMB if args.plant_coulomb is None else args.plant_coulomb)
+    folder = _staged(args, "identify", [])
+    with folder or contextlib.nullcontext():
+        data = (identify_from_data(robot, args.data, args.test_data, parts,
+                                   window=args.filter_window, order=args.filter_order)
+                if args.data else None)
+        loop = in_loop_study(robot, plant, identified=None if data is None else {"data": data})
+        return _present(args, DataAndLoop(data, loop), folder,
+                        fingerprint=robot_fingerprint(robot))
 
 
 @command("identify", "T-S fuzzy identification of the six driving forces (Sect. 3, Fig. 9)",
@@ -579,6 +624,15 @@ def _identify(args: argparse.Namespace) -> int:
                            f"x, y, z, alpha, beta), got {len(parts)}")
     if args.test_data and not args.data:
         raise SettingError("--test-data", "held-out logs need training logs: add --data FILE")
+    for dest, flag in (("plant_tool_mass", "--tool-mass"), ("plant_viscous",
+                       "--friction-viscous"), ("plant_coulomb", "--friction-coulomb")):
+        if getattr(args, dest) is not None and not args.in_loop:
+            raise SettingError(flag, "describes the in-loop plant: add --in-loop")
+    if args.in_loop:
+        if args.search:
+            raise SettingError("--in-loop", "runs identified models; it does not take "
+                               "--search")
+        return _identify_in_loop(args, robot, parts)
     if args.data:
         from .studies.identification import identify_from_data
 
