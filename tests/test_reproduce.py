@@ -144,13 +144,16 @@ def test_bench_quick_json_has_every_key_and_its_ratios_are_those_of_its_parts(ca
             "core_fuzzy_over_force", "sim_core_realtime_factor", "kane_core_us_per_sample",
             "kane_core_over_rnea", "rnea_core_us", "core_errored_over_nominal",
             "core_saturation_over_nominal", "core_compliance_over_nominal",
-            "core_wrench_over_nominal", "core_saturating_over_free")
+            "core_wrench_over_nominal", "core_saturating_over_free", "fit_physics_ms",
+            "fit_lpv_ms", "fit_ts_ms", "kane_id_floor_ms", "fit_physics_over_kane")
     for k in keys:
         assert k in data and math.isfinite(data[k]) and data[k] > 0.0, k
     ratios = {"kane_over_rnea": ("kane_us_per_sample", "rnea_us"),
               "kane_core_over_rnea": ("kane_core_us_per_sample", "rnea_us"),
               "core_fuzzy_over_force": ("core_fuzzy_step_us", "core_step_us"),
-              "sim_over_mujoco": ("sim_1s_us_per_step", "mujoco_step_us")}
+              "sim_over_mujoco": ("sim_1s_us_per_step", "mujoco_step_us"),
+              "fit_physics_over_kane": ("fit_physics_ms", "kane_id_floor_ms"),
+              "fit_lpv_over_kane": ("fit_lpv_ms", "kane_id_floor_ms")}
     for k, (num, den) in ratios.items():
         assert data[k] == pytest.approx(data[num] / data[den], rel=1e-12), k
 

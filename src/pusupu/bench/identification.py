@@ -318,6 +318,56 @@ def bench_pyfume(quick: bool) -> dict[str, float]:
             **pyfume_scores(p_train, f_train, held, (5,) if quick else (5, 20))}
 
 
+def bench_dynamic_fits(quick: bool) -> dict[str, float]:
+    """Fit times of ``identify --data``'s models on the noise-free study's training set.
+
+    The physics regressor (Kane's columns, QR, weighted LS), the LPV T–S model and the
+    pose-only T–S models, each on the same 4200 Kane states
+    (:func:`pusupu.force_data.identification_sets`), against a floor of the same run: one
+    Kane inverse dynamics of those states (the physics regressor evaluates 17 such columns).
+    Each fit is checked (held-out RMSE) before its time counts.
+
+    Args:
+        quick: Fewer repeats.
+
+    Returns:
+        ``fit_physics_ms``, ``fit_lpv_ms``, ``fit_ts_ms``, ``kane_id_floor_ms`` [ms], the
+        ``*_over_kane`` ratios [-] and ``dynamic_fit_samples``.
+    """
+    from pusupu.description.robot import load_robot
+    from pusupu.dynamics import KaneModel
+    from pusupu.force_data import identification_sets
+    from pusupu.identification.lpv import LPVFuzzyModel
+    from pusupu.physics_regressor import PhysicsModel
+
+    robot = load_robot()
+    sets = identification_sets(robot)
+    tr, te = sets.train, sets.test
+    kane = KaneModel(robot)
+    repeats = 1 if quick else 3
+    floor_s, _ = _best_of(lambda: kane.inverse_dynamics(tr.poses, tr.vel, tr.acc), repeats)
+    phys_s, phys = _best_of(lambda: PhysicsModel.fit(robot, tr.poses, tr.vel, tr.acc,
+                                                     tr.forces), repeats)
+    lpv_s, lpv = _best_of(lambda: LPVFuzzyModel.fit(tr.poses, tr.vel, tr.acc, tr.forces),
+                          repeats)
+
+    def ts_fit() -> BranchForceModels:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IdentificationWarning)
+            return BranchForceModels.fit(tr.poses, tr.forces)
+
+    ts_s, ts = _best_of(ts_fit, repeats)
+    for name, pred, bound in (("physics", phys.predict(te.poses, te.vel, te.acc), 1e-6),
+                              ("lpv", lpv.predict(te.poses, te.vel, te.acc), 0.05),
+                              ("ts", ts.predict(te.poses), 5.0)):
+        rmse = float(np.sqrt(np.mean((pred - te.forces) ** 2, axis=0)).max())
+        assert rmse < bound, f"{name}: held-out RMSE {rmse:.3g} N"
+    return {"fit_physics_ms": 1e3 * phys_s, "fit_lpv_ms": 1e3 * lpv_s, "fit_ts_ms": 1e3 * ts_s,
+            "kane_id_floor_ms": 1e3 * floor_s, "fit_physics_over_kane": phys_s / floor_s,
+            "fit_lpv_over_kane": lpv_s / floor_s, "fit_ts_over_kane": ts_s / floor_s,
+            "dynamic_fit_samples": float(tr.n_samples)}
+
+
 def run(quick: bool = False) -> dict[str, float]:
     """Run every benchmark of this file.
 
@@ -328,7 +378,8 @@ def run(quick: bool = False) -> dict[str, float]:
         Numbers with stable keys: ``identify_fit_s`` and ``predict_us`` (default partition),
         ``identify_fit_paper_s`` and ``predict_paper_us`` (paper preset, K = 5), train and
         held-out RMSE [N] (worst branch), the same with the paper's P0 = 0 prior, the numpy
-        floor and the ratio to it, and the pyFUME peer numbers (NaN when pyFUME is not
+        floor and the ratio to it, the fit times of the measured-data models
+        (:func:`bench_dynamic_fits`), and the pyFUME peer numbers (NaN when pyFUME is not
         installed).
     """
     p_train, f_train, p_held, f_held = synthetic_problem()
@@ -358,5 +409,6 @@ def run(quick: bool = False) -> dict[str, float]:
         "n_rules_paper": float(paper.rule_base.n_rules),
     }
     result.update(prior_comparison())
+    result.update(bench_dynamic_fits(quick))
     result.update(bench_pyfume(quick))
     return result
