@@ -337,3 +337,26 @@ def test_identify_plant_options_need_in_loop(robot, tmp_path, capsys):
     """--tool-mass without --in-loop is a setting error naming both."""
     assert main(["identify", "--tool-mass", "3"]) == 2
     assert "--in-loop" in capsys.readouterr().err
+
+
+def test_heavier_plant_identified_feedforward_lowers_branch6_E_and_noise_floor_goal(robot):
+    """The issue's goals on a 10 % heavier plant with friction, from its 10 s reference log.
+
+    The physics feed-forward lowers branch 6's E (against the plant's own forces) below the
+    nominal Kane feed-forward's, and its held-out RMSE is within 1.2x the log's noise floor.
+    """
+    from pusupu.studies.identification_loop import (
+        FLOOR_GOAL,
+        TRAINING_RUNS,
+        PlantMismatch,
+        in_loop_study,
+    )
+
+    st = in_loop_study(robot, training=TRAINING_RUNS[:1], models=("kane", "physics"))
+    ref = st.runs["reference"]["physics"]["feedforward"]
+    assert ref.E_plant[5] < st.baseline().E_plant[5]
+    assert st.goal() == {"reference": True}
+    assert st.floors["reference"].ratio <= FLOOR_GOAL
+    mass = st.identified["reference"].physics.estimates()["platform_mass"].value
+    assert mass == pytest.approx(robot.params.inertia.platform_mass
+                                 + PlantMismatch().tool(robot), rel=GOAL_MASS_RTOL)

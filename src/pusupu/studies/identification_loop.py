@@ -48,6 +48,7 @@ import numpy as np
 from ..description.robot import Robot
 from ..description.trajectory_file import desired_path
 from ..dynamics import KaneModel
+from ..errors import InputError
 from ..identification.exceptions import IdentificationWarning
 from ..measured_data import SG_ORDER, SG_WINDOW
 from ..physics_regressor import PARAMETER_NAMES, nominal_parameters, parameter_forces
@@ -310,7 +311,7 @@ class InLoopStudy:
         """Per training set: the physics feed-forward's branch-6 E_plant below the nominal's."""
         e0 = self.baseline().E_plant[5]
         return {s: bool(by["physics"]["feedforward"].E_plant[5] < e0)
-                for s, by in self.runs.items() if s != "-"}
+                for s, by in self.runs.items() if s != "-" and "physics" in by}
 
     def to_dict(self) -> dict:
         """JSON-friendly dict (``pusupu identify --in-loop --json``, key ``in_loop``)."""
@@ -321,7 +322,9 @@ class InLoopStudy:
                       "forces (Table 1 literally)",
             "runs": {s: {m: {r: run.to_dict() for r, run in by_r.items()}
                          for m, by_r in by_m.items()} for s, by_m in self.runs.items()},
-            "training": {s: {"logs": list(st.logs),
+            "training": {s: {"logs": [{k: v for k, v in log.items()
+                                       if not (s in self.floors and k == "file")}
+                                      for log in st.logs],
                              "platform_mass": st.physics.estimates()["platform_mass"].to_dict(),
                              "rmse_N": {m: {r: e.rmse.tolist() for r, e in by.items()}
                                         for m, by in st.errors.items()},
@@ -403,7 +406,8 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
                   training: Sequence[TrainingRun] = TRAINING_RUNS,
                   identified: dict[str, DataIdentificationStudy] | None = None,
                   trajectory: str = "reference", engine: str | None = None,
-                  seed: int = 0) -> InLoopStudy:
+                  seed: int = 0, models: Sequence[str] = LOOP_MODELS,
+                  duration: float | None = None) -> InLoopStudy:
     """Identify the models on logs of a mismatched plant, then run each in branch 6 on it.
 
     Args:
@@ -417,6 +421,9 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
         trajectory: The loop's desired trajectory.
         engine: Closed-loop engine (``None``: the default).
         seed: Seed of the training runs' sensors.
+        models: The branch-6 models to run (keys of :data:`LOOP_MODELS`; ``kane`` always
+            runs, as the baseline).
+        duration: The loop's simulated time [s] (``None``: the trajectory's).
 
     Returns:
         The study.
@@ -430,7 +437,10 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
             for i, tr in enumerate(training):
                 identified[tr.name], floors[tr.name] = _identify_run(
                     robot, plant, tr, Path(tmp), seed + 2 * i)
-    base = plant.settings(robot, SimulationSettings(trajectory=trajectory))
+    if unknown := set(models) - set(LOOP_MODELS):
+        raise InputError(f"in-loop models: unknown {sorted(unknown)}; known: "
+                         f"{', '.join(LOOP_MODELS)}")
+    base = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=duration))
     spec = desired_path(robot, trajectory)
     sc0 = build_scenario(robot, dataclasses.replace(base, controller="force-pi"))
     t_all = np.arange(sc0.n_steps + 1) * sc0.dt
@@ -441,7 +451,9 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
         ("-", None), *identified.items()]
     for set_name, study in sets:
         fns = _f6_models(robot, study)
-        keys = ("kane", "static") if study is None else ("physics", "lpv", "ts", "affine")
+        keys = [m for m in (("kane", "static") if study is None
+                            else ("physics", "lpv", "ts", "affine"))
+                if m in models or m == "kane"]
         runs[set_name] = {}
         for m in keys:
             fn = fns[m]
