@@ -22,7 +22,8 @@ SECTIONS = ("Findings", "Contents", "Glossary", "1. Trajectory and theoretical f
             "2. T–S fuzzy identification",
             "3. Force/position hybrid control", "4. Delay and Smith predictor", "5. Animation",
             "6. Workspace, conditioning and forces", "7. Where the paper's claim holds",
-            "8. Why redundant actuation needs force control", "Wall time per stage")
+            "8. Why redundant actuation needs force control", "9. Identified models in the loop",
+            "Wall time per stage")
 
 
 @pytest.fixture(scope="module")

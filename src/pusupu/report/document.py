@@ -20,6 +20,7 @@ from ..description.urdf import robot_fingerprint
 from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
 from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
+from ..studies.identification_loop import LOOP_LABELS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
 from ..visualization import export_html
@@ -309,6 +310,74 @@ def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
                      "linear fit.", red.table()))
 
 
+def _in_loop_section(rep: Reproduction) -> tuple[str, str]:
+    """Identified branch-6 models on a mismatched plant: Table 1's E against the plant's needs."""
+    loop = rep.in_loop
+    plant = loop.plant.to_dict(rep.robot)
+    name, study = next(iter(loop.identified.items()))
+    floor = loop.floors.get(name)
+    mass = study.physics.estimates()["platform_mass"]
+    log = study.logs[0]
+    base, base_fb = loop.baseline(), loop.baseline("feedback")
+    phys = loop.runs[name]["physics"]
+    ff, fb = phys["feedforward"], phys["feedback"]
+    data_fb = {m: loop.runs[name][m]["feedback"] for m in ("lpv", "ts", "affine")
+               if m in loop.runs[name]}
+    floor_text = ("" if floor is None else
+                  f" On a held-out log (the validation path, other sensor seed) its mean "
+                  f"RMSE is {floor.rmse.mean():.3f} N against a noise floor of "
+                  f"{floor.floor.mean():.3f} N, {floor.ratio:.2f}x (goal: within 1.2x; "
+                  f"{'met' if floor.ratio <= 1.2 else 'missed'}); with ideal sensors it is "
+                  f"{floor.ideal_rmse.mean():.3f} N. The floor is the sensors' own part: the "
+                  "same run logged by ideal sensors, both logs through the same filter and "
+                  "projection, the model's residuals subtracted.")
+    text = (
+        f"The plant carries a {plant['tool_mass_kg']:.3f} kg tool at the platform origin "
+        f"(platform {plant['platform_mass_kg']:.3f} kg, 10 % heavier than the model's) and "
+        f"slider friction of {plant['friction_viscous_N_s_per_m']:g} N s/m and "
+        f"{plant['friction_coulomb_N']:g} N; the controllers keep the nominal model. The "
+        f"models of `pusupu identify --data` are fitted on a {log['samples']}-sample log of "
+        f"that plant's closed loop on the {name} path (`simulate --log`: encoders, currents, "
+        f"load cells with bias and noise; Savitzky–Golay window {log['filter']['window']}, "
+        f"order {log['filter']['order']}). The physics regressor finds a platform mass of "
+        f"{mass.value:.3f} +- {mass.std_error:.3f} kg "
+        f"({100 * (mass.value / plant['platform_mass_kg'] - 1):+.2f} %)." + floor_text
+        + "\n\nEach model then drives branch 6 on the reference trajectory: as force-PI's "
+        "setpoint and feed-forward (the model's F6 along the desired path; the measured force "
+        "closes the loop) or as fuzzy-PI's feedback on the measured pose (with the same model "
+        "along the path as its setpoint, and the path's rates). **Which E:** Table 1's E is "
+        "the mean |F - F*| of a branch over the run, F* the theoretical force the robot needs "
+        "for the desired motion. On a mismatched plant the force it needs is its own: E_plant "
+        "takes F* from Kane's regressor with the plant's true parameters; E_nominal is Table "
+        "1's formula with the nominal model's F*, which the nominal feed-forward meets by "
+        "construction, so it scores agreement with a model known to be wrong. Branch 6's "
+        f"E_plant is the issue's branch-6 E ({_ref('in_loop')}):\n\n"
+        + _table("in_loop", "Each branch-6 model in each role on the heavier plant: branch "
+                 "6's E against the plant's own forces and against the nominal ones, the mean "
+                 "E_plant of the six branches and the peak internal force n^T F.",
+                 loop.table())
+        + f"\n\nThe identified physics feed-forward brings branch 6's E_plant from "
+        f"{base.E_plant[5]:.2f} N (nominal Kane) to {ff.E_plant[5]:.2f} N "
+        f"({'lower: the goal is met' if ff.E_plant[5] < base.E_plant[5] else 'not lower'}), "
+        f"the six branches' mean from {base.E_plant.mean():.2f} N to "
+        f"{ff.E_plant.mean():.2f} N and the peak internal force from "
+        f"{base.internal_peak:.1f} N to {ff.internal_peak:.1f} N; what is left of branch 6's "
+        f"is force-PI's own tracking error ({ff.E6_setpoint:.2f} N against its setpoint). "
+        f"Against the nominal forces its E6 is {ff.E_nominal[5]:.2f} N, the nominal run's "
+        f"{base.E_nominal[5]:.2f} N. As the feedback the physics model gives "
+        f"{fb.E_plant[5]:.2f} N (nominal Kane {base_fb.E_plant[5]:.2f} N; its first-order "
+        f"evaluation about the path is within {fb.linearisation_error:.3f} N of the model)."
+        + ("" if not data_fb else
+           " The data-only models, fitted on one path's log (whose poses span four of the "
+           "five directions, so the log does not fix their pose gradients off it), as the "
+           "feedback: branch-6 E_plant "
+           + ", ".join(f"{run.E_plant[5]:.2f} N ({LOOP_LABELS[m]})"
+                       for m, run in data_fb.items())
+           + ". `pusupu identify --in-loop` adds a log of the built-in excitation; "
+           "docs/identification.md discusses both."))
+    return ("9. Identified models in the loop", text)
+
+
 def _mean(xs: list[float]) -> float:
     return float(sum(xs) / len(xs)) if xs else float("nan")
 
@@ -473,6 +542,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
     sections.append(_workspace_section(rep, out))
     sections.append(_claim_section(rep, out))
     sections.append(_redundancy_section(rep, out))
+    sections.append(_in_loop_section(rep))
     if rep.notices:
         sections.append(("Notices raised during the run",
                          "\n".join(f"* {n}" for n in rep.notices)))

@@ -26,6 +26,7 @@ from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
 from .dynamics_check import DynamicsCheck, check_dynamics
 from .identification import IdentificationStudy, identification_study
+from .identification_loop import TRAINING_RUNS, InLoopStudy, in_loop_study
 from .redundancy import REPRODUCTION_SLICE, RedundancyStudy, redundancy_study
 from .smith import DELAY_RATIOS, GAIN_RATIOS, SmithStudy, smith_study
 from .workspace import WorkspaceStudy, workspace_study
@@ -37,11 +38,13 @@ T = TypeVar("T")
 
 #: The computing stages, in order (the report adds "animation" and "report").
 STAGES = ("trajectory and dynamics", "MuJoCo cross-check", "identification", "controllers",
-          "delay and Smith", "workspace", "claim map", "redundancy")
+          "delay and Smith", "workspace", "claim map", "redundancy", "identification in the loop")
 
 #: Trajectory samples of the dynamics check and simulated time per run in ``quick`` mode.
 QUICK_SAMPLES = 200
 QUICK_DURATION = 1.0  # [s]
+#: Simulated time of the in-loop stage's training and held-out logs in ``quick`` mode [s].
+QUICK_LOG_DURATION = 5.0  # the LPV T–S model has 832 parameters per branch
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +66,9 @@ class Reproduction:
             :data:`~pusupu.studies.claim_map.CLAIM_SLICE` of the claim map.
         redundancy: Why redundant actuation needs force control: the four controllers on
             plants with assembly errors (:data:`~pusupu.studies.redundancy.REPRODUCTION_SLICE`).
+        in_loop: Models identified on a log of a 10 % heavier plant with friction, in branch 6
+            of that plant's loop (:mod:`~pusupu.studies.identification_loop`; the reference
+            run's log only, ``pusupu identify --in-loop`` adds the excitation's).
         stage_s: Wall time of each stage of :data:`STAGES` [s].
         notices: Warnings raised during the run, prefixed with their stage, without repeats.
         machine: Python, platform, CPU count and library versions.
@@ -78,6 +84,7 @@ class Reproduction:
     workspace: WorkspaceStudy
     claim: ClaimMapStudy
     redundancy: RedundancyStudy
+    in_loop: InLoopStudy
     stage_s: dict[str, float]
     notices: tuple[str, ...]
     machine: dict[str, object]
@@ -92,6 +99,7 @@ class Reproduction:
                 "workspace": self.workspace.to_dict(),
                 "claim_map": self.claim.to_dict(),
                 "redundancy": self.redundancy.to_dict(),
+                "in_loop": self.in_loop.to_dict(),
                 "notices": list(self.notices), "machine": self.machine, "quick": self.quick,
                 "stage_wall_s": dict(self.stage_s)}
 
@@ -170,7 +178,13 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
     red = timed(STAGES[7], lambda: redundancy_study(
         robot, red_base, sizes=(sizes[0], sizes[-1]) if quick else sizes, seeds=seeds,
         compliance=cases, engine=engine))
+    train = TRAINING_RUNS[0]
+    if quick:
+        train = dataclasses.replace(train, duration=QUICK_LOG_DURATION)
+    loop = timed(STAGES[8], lambda: in_loop_study(
+        robot, training=(train,), engine=engine,
+        duration=QUICK_DURATION if quick else None))
     return Reproduction(robot=robot, quick=quick, dynamics=dyn, identification=ident,
                         controllers=ctl, smith=smith, mujoco=mujoco_check, workspace=ws,
-                        claim=claim, redundancy=red, stage_s=stage_s, notices=tuple(notices),
-                        machine=machine())
+                        claim=claim, redundancy=red, in_loop=loop, stage_s=stage_s,
+                        notices=tuple(notices), machine=machine())
