@@ -285,6 +285,7 @@ class InLoopStudy:
     """Identified branch-6 models in the closed loop of a mismatched plant.
 
     Attributes:
+        robot: The nominal model robot.
         plant: The plant's mismatch.
         trajectory: The loop's desired trajectory.
         runs: ``runs[set][model][role]``: set a training set's name (``"-"`` for the models
@@ -426,9 +427,16 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
         duration: The loop's simulated time [s] (``None``: the trajectory's).
 
     Returns:
-        The study.
+        The study. The T–S models' range warnings are silenced in the loop: the data-only
+        models leave their training path there, and their errors say by how much.
+
+    Raises:
+        InputError: An unknown model in ``models``.
     """
     t_start = time.perf_counter()
+    if unknown := set(models) - set(LOOP_MODELS):
+        raise InputError(f"in-loop models: unknown {sorted(unknown)}; known: "
+                         f"{', '.join(LOOP_MODELS)}")
     plant = PlantMismatch() if plant is None else plant
     floors: dict[str, NoiseFloor] = {}
     if identified is None:
@@ -437,9 +445,6 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
             for i, tr in enumerate(training):
                 identified[tr.name], floors[tr.name] = _identify_run(
                     robot, plant, tr, Path(tmp), seed + 2 * i)
-    if unknown := set(models) - set(LOOP_MODELS):
-        raise InputError(f"in-loop models: unknown {sorted(unknown)}; known: "
-                         f"{', '.join(LOOP_MODELS)}")
     base = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=duration))
     spec = desired_path(robot, trajectory)
     sc0 = build_scenario(robot, dataclasses.replace(base, controller="force-pi"))
@@ -479,7 +484,12 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
 
 @dataclass(frozen=True, eq=False)
 class DataAndLoop:
-    """``pusupu identify --in-loop``: the data study of ``--data`` (if any) and the loop."""
+    """``pusupu identify --in-loop``: the data study of ``--data`` (if any) and the loop.
+
+    Attributes:
+        data: The study of the user's logs (``--data``), or ``None``.
+        loop: The in-loop study.
+    """
 
     data: DataIdentificationStudy | None
     loop: InLoopStudy
