@@ -138,7 +138,7 @@ def tiny(tmp_path_factory):
 def test_the_report_section_shows_a_finished_calibration(tiny, tmp_path):
     _, out, result = tiny
     title, text = calibration_section(out, tmp_path)
-    assert title.startswith("9. Which explanation")
+    assert title.startswith("10. Which explanation")
     assert result.table() in text and result.conclusion() in text
     assert (tmp_path / "calibration.png").read_bytes() == (out / "calibration.png").read_bytes()
     _, without = calibration_section(None, tmp_path)

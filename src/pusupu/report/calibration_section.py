@@ -17,7 +17,7 @@ from ..errors import InputError
 from .figures import FIGURE_FILES, alt_text, caption
 
 #: The section's title (numbered in the report).
-TITLE = "9. Which explanation of Table 1 survives"
+TITLE = "10. Which explanation of Table 1 survives"
 
 
 def read_calibration(folder: str | Path) -> dict:
