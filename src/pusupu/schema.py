@@ -290,6 +290,8 @@ SETTINGS: dict[str, Option] = options_table(
            minimum=0.0, strict=True),
     Option("smith_gain_ratio", float, 1.0, "-", "Smith model gain / true gain", minimum=0.0,
            strict=True),
+    Option("smith_filter", float, 0.0, "s", "time constant of the filtered Smith predictor's "
+           "low-pass on the model error (0: the plain predictor)", minimum=0.0),
     Option("delay_preview", bool, False, help="send the planned branch-6 feed-forward early "
            "by the delay (beyond the paper)", flag="--preview"),
     Option("force_noise", float, 0.0, "N", "standard deviation of white noise on the measured "

@@ -10,7 +10,15 @@ so with a perfect model (:math:`\hat G = G`, :math:`\hat\tau = \tau`) the loop i
 .. math:: \frac{Y}{R} = \frac{C G}{1 + C G} e^{-\tau s}.
 
 The paper's Eq. (47) drops the remaining :math:`e^{-\tau s}`: the predictor removes the delay
-from the characteristic equation, not from the response. See ``docs/smith_predictor.md``.
+from the characteristic equation, not from the response. What Eq. (47) does transfer is the
+feedback the controller sees: with a perfect model :math:`Y_{fb}/R = C G / (1 + C G)`
+(:attr:`SmithPredictor.feedback`). See ``docs/smith_predictor.md``.
+
+The *filtered* Smith predictor (Normey-Rico and Camacho) passes the model error
+:math:`y - \hat y(t - \hat\tau)` through a filter :math:`F_r` before it joins
+:math:`\hat y`; here :math:`F_r` is a first-order low-pass of time constant :math:`T_f`
+(:func:`error_filter_pole`), unit gain at zero frequency, so steady states and, with a
+perfect model (zero model error), the whole reference response are the plain predictor's.
 """
 
 from __future__ import annotations
@@ -29,6 +37,25 @@ from .pid import PIController
 
 #: Relative tolerance on equal sampling periods of a controller and a model.
 DT_TOLERANCE = 1e-12
+
+
+def error_filter_pole(time_constant: float, dt: float) -> float:
+    r"""Pole a of the model-error low-pass :math:`f_k = a f_{k-1} + (1 - a) e_k` [-].
+
+    The pole-matched first-order low-pass :math:`1/(T_f s + 1)`: :math:`a = e^{-dt/T_f}`, unit
+    gain at zero frequency, no sample of delay added (0 for ``time_constant`` 0: no filter).
+
+    Args:
+        time_constant: T_f in [s], >= 0.
+        dt: Sampling period in [s], > 0.
+
+    Raises:
+        InputError: T_f negative or not finite.
+    """
+    if not (math.isfinite(time_constant) and time_constant >= 0.0):
+        raise InputError(f"model-error filter time constant must be finite and >= 0 s, got "
+                         f"{time_constant!r}")
+    return math.exp(-dt / time_constant) if time_constant > 0.0 else 0.0
 
 
 def _check_same_dt(what: str, dt: float, other: float) -> None:
@@ -53,7 +80,11 @@ class SmithPredictor(Controller):
        :math:`u_{k-1}`); :math:`\hat D` must be zero;
     2. :math:`y_{fb,k} = \hat y_k + (y_k - \hat y_{k-\hat n})`, :math:`\hat n = \hat\tau / dt`
        (the model error is formed first, so a perfect model feeds C exactly
-       :math:`\hat y_k`); with :math:`\hat n = 0`, :math:`y_{fb,k} = y_k`;
+       :math:`\hat y_k`); with :math:`\hat n = 0`, :math:`y_{fb,k} = y_k`. With an error
+       filter (the filtered Smith predictor) the model error is first low-passed,
+       :math:`f_k = a f_{k-1} + (1 - a) e_k`, the filter starting at its first input
+       (:math:`f_{-1} = e_0`: a plant that starts away from the model's zero, e.g. at a
+       static force, is no step to the filter);
     3. :math:`u_k = C(r_k, y_{fb,k})`;
     4. :math:`\hat x_{k+1} = \hat A \hat x_k + \hat B u_k`: u_k enters the model at sample k,
        exactly as it enters a delay-free ZOH plant.
@@ -68,7 +99,7 @@ class SmithPredictor(Controller):
     """
 
     def __init__(self, controller: Controller, model: DiscreteStateSpace, model_delay: float,
-                 *, rounding: DelayRounding = "exact"):
+                 *, rounding: DelayRounding = "exact", error_filter: float = 0.0):
         r"""Wrap ``controller`` with a predictor.
 
         Args:
@@ -79,8 +110,12 @@ class SmithPredictor(Controller):
             model_delay: Model delay :math:`\hat\tau` in [s], >= 0.
             rounding: How a ``model_delay`` that is not a multiple of dt is handled
                 (see :func:`pusupu.controllers.delay.delay_samples`).
+            error_filter: Time constant T_f in [s] of the low-pass on the model error (the
+                filtered Smith predictor); 0 (default): the plain predictor.
         """
         _check_same_dt("the Smith model", controller.dt, model.dt)
+        self.error_filter = float(error_filter)
+        self._pole = error_filter_pole(self.error_filter, controller.dt)
         _check_strictly_proper("the Smith model", model)
         self.controller = controller
         self.model = model
@@ -103,12 +138,23 @@ class SmithPredictor(Controller):
         r"""Model output :math:`\hat y_k` of shape (p,) used at the last step."""
         return self._yhat.copy()
 
+    @property
+    def feedback(self) -> np.ndarray:
+        r"""The feedback :math:`y_{fb,k}` of shape (p,) the controller saw at the last step.
+
+        What the paper's Eq. (47) transfers: with a perfect model, r -> y_fb is
+        C G / (1 + C G), the delay-free loop (the plant output is that delayed by tau).
+        """
+        return np.array(self._fb, dtype=float).reshape(self.model.n_outputs)
+
     def reset(self) -> None:
         """Reset the primary controller, the model state and the model-output history."""
         self.controller.reset()
         self._line.reset()
         self._x = np.zeros(self.model.n_states)
         self._yhat = np.zeros(self.model.n_outputs)
+        self._fb: np.ndarray | float = np.zeros(self.model.n_outputs)
+        self._filtered: np.ndarray | float | None = None
         self._sample = 0
 
     def step(self, reference: np.ndarray | float, measurement: np.ndarray | float,
@@ -143,7 +189,13 @@ class SmithPredictor(Controller):
             feedback: np.ndarray | float = measurement
         else:
             yhat_now = float(yhat[0]) if scalar else yhat
-            feedback = yhat_now + (y - self._line.push(yhat_now))
+            error = y - self._line.push(yhat_now)
+            if self._pole > 0.0:  # the filtered Smith predictor
+                previous = error if self._filtered is None else self._filtered
+                error = self._pole * previous + (1.0 - self._pole) * error
+                self._filtered = error
+            feedback = yhat_now + error
+        self._fb = feedback
         command = self.controller.step(reference, feedback, feedforward)
         u = np.asarray(command, dtype=float).reshape(-1)
         if u.shape != (m,) or not np.all(np.isfinite(u)):
@@ -232,14 +284,15 @@ def simulate_loop(controller: Controller, plant: DiscreteStateSpace, reference: 
 
 
 def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant_delay: int,
-                model: DiscreteStateSpace | None = None, model_delay: int = 0
-                ) -> DiscreteStateSpace:
+                model: DiscreteStateSpace | None = None, model_delay: int = 0,
+                error_filter: float = 0.0) -> DiscreteStateSpace:
     r"""The linear closed loop r -> y, with or without a Smith predictor, as one model.
 
     Same sample convention as :func:`simulate_loop` and :class:`SmithPredictor`; the state
-    stacks plant, model, controller, the n-sample register of u and the
-    :math:`\hat n`-sample register of :math:`\hat y`. Its spectral radius decides stability
-    exactly (for a PI this is the unsaturated loop).
+    stacks plant, model, controller, the n-sample register of u, the
+    :math:`\hat n`-sample register of :math:`\hat y` and the model-error filter's state
+    :math:`f_{k-1}`. Its spectral radius decides stability exactly (for a PI this is the
+    unsaturated loop).
 
     Args:
         plant: Strictly proper plant, p outputs and m inputs.
@@ -248,6 +301,8 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
         plant_delay: Plant input delay n in samples.
         model: Smith model (``None``: no predictor, y_fb = y).
         model_delay: Model delay in samples.
+        error_filter: Time constant T_f in [s] of the filtered predictor's model-error
+            low-pass (0: the plain predictor; :func:`error_filter_pole`).
 
     Returns:
         The closed loop with input r (p) and output y (p).
@@ -265,7 +320,10 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
         _check_strictly_proper("the Smith model", model)
     n_model = model.n_states if model is not None else 0
     n_hist = model_delay if model is not None else 0
-    sizes = [plant.n_states, n_model, controller.n_states, plant_delay * m, n_hist * p]
+    pole = error_filter_pole(error_filter, plant.dt) if n_hist else 0.0
+    n_filter = p if pole > 0.0 else 0
+    sizes = [plant.n_states, n_model, controller.n_states, plant_delay * m, n_hist * p,
+             n_filter]
     start = np.concatenate([[0], np.cumsum(sizes)])
     eye = np.eye(int(start[-1]))
 
@@ -282,7 +340,10 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
     y = plant.c @ rows(0)
     if model is not None and n_hist > 0:
         yhat = model.c @ rows(1)
-        feedback = yhat + (y - y_reg(n_hist))
+        error = y - y_reg(n_hist)
+        if n_filter:  # f_k = a f_{k-1} + (1 - a) e_k, f_{k-1} the filter block's state
+            error = pole * rows(5) + (1.0 - pole) * error
+        feedback = yhat + error
     else:
         feedback = y
     e_x, e_r = -feedback, np.eye(p)
@@ -303,6 +364,9 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
         assert model is not None  # n_hist > 0 only with a model
         a_rows += [model.c @ rows(1)] + [y_reg(j - 1) for j in range(2, n_hist + 1)]
         b_rows += [np.zeros((p, p))] * n_hist
+    if n_filter:
+        a_rows.append(error)
+        b_rows.append(np.zeros((p, p)))
     return DiscreteStateSpace(np.vstack(a_rows), np.vstack(b_rows), y, np.zeros((p, p)),
                               plant.dt)
 

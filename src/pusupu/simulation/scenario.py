@@ -124,6 +124,8 @@ class SmithModel:
         c: Model output matrix (1, n) (gain mismatch included).
         delay_samples: Model delay in samples.
         offset: Operating-point command the PI output is measured from [N].
+        error_filter: Time constant of the low-pass on the model error [s] (0: the plain
+            predictor; the filtered one runs in the Python engine only).
     """
 
     a: np.ndarray
@@ -131,6 +133,7 @@ class SmithModel:
     c: np.ndarray
     delay_samples: int
     offset: float
+    error_filter: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -503,7 +506,8 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         ghat = branch6_linear_model(robot, dt).scaled(s.smith_gain_ratio)
         smith = SmithModel(a=ghat.a, b=ghat.b, c=ghat.c,
                            delay_samples=delay_samples(s.smith_delay_ratio * s.delay, dt,
-                                                       "nearest"), offset=u0)
+                                                       "nearest"), offset=u0,
+                           error_filter=s.smith_filter)
     delay = (DelaySpec(samples=delay_samples(s.delay, dt, "nearest"),
                        initial=u0 if s.delay_initial == "hold" else 0.0)
              if s.delay > 0 else None)

@@ -55,6 +55,9 @@ class SimulationSettings:
         smith: Wrap the force controller in a Smith predictor.
         smith_delay_ratio: Model delay / true delay of the predictor [-].
         smith_gain_ratio: Model gain / true gain of the predictor [-].
+        smith_filter: Time constant T_f of the *filtered* Smith predictor's first-order
+            low-pass on the model error (Normey-Rico and Camacho), [s]; 0 (default) is the
+            plain predictor. Needs ``smith``; the Python engine runs it.
         delay_preview: Send the branch-6 feed-forward (F6*, and the inertia term) early by the
             (model) delay: the trajectory is planned, so its theoretical force is known ahead.
             With the Smith predictor the previewed F6* is also the PI's reference (the
@@ -132,6 +135,7 @@ class SimulationSettings:
     smith: bool = _declared("smith")
     smith_delay_ratio: float = _declared("smith_delay_ratio")
     smith_gain_ratio: float = _declared("smith_gain_ratio")
+    smith_filter: float = _declared("smith_filter")
     delay_preview: bool = _declared("delay_preview")
     force_noise: float = _declared("force_noise")
     seed: int = _declared("seed")
@@ -186,6 +190,9 @@ class SimulationSettings:
             raise SettingError("delay_preview", "sends the feed-forward ahead of a delayed "
                                "command; with delay_channel 'measurement' the command is not "
                                "delayed")
+        if self.smith_filter > 0 and not self.smith:
+            raise SettingError("smith_filter", "filters the Smith predictor's model error; it "
+                               "needs smith = true")
         if self.smith and self.delay == 0:
             raise SettingError("smith", "true needs a delay > 0 s (the predictor compensates "
                                "a delay)")

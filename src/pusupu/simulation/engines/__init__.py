@@ -25,6 +25,8 @@ def core_lacks(settings: SimulationSettings) -> str:
         return f"the {settings.plant!r} plant"
     if settings.delay_channel != "command" and settings.delay > 0:
         return "a delay in the measurement channel"
+    if settings.smith and settings.smith_filter > 0:
+        return "the filtered Smith predictor (smith_filter > 0)"
     return ""
 
 

@@ -37,7 +37,7 @@ def branch6_controller(sc: Scenario) -> Controller:
     sm = b6.smith
     model = DiscreteStateSpace(sm.a, sm.b, sm.c, np.zeros((1, 1)), sc.dt)
     return SmithPredictor(OffsetController(law, sm.offset), model, sm.delay_samples * sc.dt,
-                          rounding="nearest")
+                          rounding="nearest", error_filter=sm.error_filter)
 
 
 class ClosedLoop:
@@ -84,6 +84,11 @@ class ClosedLoop:
         pl = self.plant
         self._rec.add(0.0, pl.pose(), pl.sliders(), self._forces, self._cmd, self._currents,
                       pl.closure_gap())
+
+    @property
+    def branch6_controller(self) -> Controller:
+        """Branch 6's controller (the force PI, or the Smith predictor around it)."""
+        return self._ctl
 
     def step(self) -> None:
         """Advance one control period and record when it is a recording instant.
