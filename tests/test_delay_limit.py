@@ -46,14 +46,25 @@ def test_bad_delay_is_refused(robot):
 
 
 def test_smith_json_carries_the_limits(capsys):
-    """`pusupu smith --json` has ki_limit_predicted and ki_limit_simulated in 1/s."""
+    """`pusupu smith --json`: the limits in 1/s, the margins, each compensator's metrics."""
     from pusupu.cli import main
+    from pusupu.studies.delay_compensators import COMPENSATORS
 
     assert main(["smith", "--controller", "force-pi", "--duration", "0.3", "--json",
                  "--no-progress"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert math.isfinite(out["ki_limit_predicted"]) and math.isfinite(out["ki_limit_simulated"])
     assert out["stability_limit"]["sweep"][0]["phase_margin"] > 0
+    assert out["margins"][0]["phase_margin_deg"] == out["stability_limit"]["sweep"][0][
+        "phase_margin"]
+    rows = out["compensators"]["rows"]
+    assert [r["name"] for r in rows] == [c.name for c in COMPENSATORS]
+    assert all({"E", "peak_internal_force_N", "settling_time_s"} <= set(r) for r in rows)
+    assert out["compensators"]["ki"] > out["ki_limit_predicted"]
+    assert out["robustness_controller"] == "force-pi" and {"hold", "zero"} <= set(out)
+    (lit,) = out["paper_literal"]  # force-PI's only: the study's controller
+    assert lit["controller"] == "force-pi"
+    assert lit["rms_feedback_minus_undelayed_N"] < lit["rms_plant_minus_undelayed_N"]
 
 
 def test_measurement_channel_limit_matches_the_loop(robot, study):

@@ -332,6 +332,7 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     _sim_options(p)
     _delay_options(p, 0.0)
     _setting(p, "smith")
+    _setting(p, "smith_filter")
     _setting(p, "delay_preview")
     _setting(p, "record_dt")
     p.add_argument("--log", default=None, metavar="FILE.csv",
@@ -431,21 +432,33 @@ def _smith_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-limit", action="store_true",
                    help="skip force-PI's K_I stability limit at the delay (predicted from the "
                    "linear branch-6 loop and simulated; about 10 s)")
+    p.add_argument("--no-compensators", action="store_true",
+                   help="skip the compensators compared on force-PI above that limit (none, "
+                   "preview, Smith, mismatched and filtered Smith; about 45 s)")
+    p.add_argument("--no-paper-literal", action="store_true",
+                   help="skip the paper-literal Fig. 14: the delay + Smith run again in the "
+                   "Python engine with the PI's predictor-augmented feedback recorded")
 
 
 @command("smith", "delay in branch 6 without / with the Smith predictor, and robustness table",
          _smith_args)
 def _smith(args: argparse.Namespace) -> int:
     from .description.urdf import robot_fingerprint
+    from .options import DELAY_INITIAL
     from .report.figures import SMITH_FIGURES, smith_figures
+    from .studies.delay_compensators import COMPENSATORS
     from .studies.smith import smith_study
 
     robot = _robot(args)
     base = _settings(args)
     folder = _staged(args, "smith", SMITH_FIGURES)
     with folder or contextlib.nullcontext():
-        study = smith_study(robot, args.controller, args.delay, (args.delay_initial,), base,
-                            engine=args.engine, stability_limit=not args.no_limit)
+        # Both delay-line modes: Figs. 13-14 draw the held line and the zero line's start-up.
+        modes = (args.delay_initial, *(m for m in DELAY_INITIAL if m != args.delay_initial))
+        study = smith_study(robot, args.controller, args.delay, modes, base,
+                            engine=args.engine, stability_limit=not args.no_limit,
+                            compensators=() if args.no_compensators else COMPENSATORS,
+                            paper_literal=not args.no_paper_literal)
         return _present(args, study, folder, figures=smith_figures,
                         fingerprint=robot_fingerprint(robot))
 

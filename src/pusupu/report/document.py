@@ -21,7 +21,7 @@ from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
 from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
-from ..studies.smith import robustness_table
+from ..studies.smith import SmithStudy, robustness_table
 from ..visualization import export_html
 from .figures import (
     CLAIM_FIGURES,
@@ -204,15 +204,69 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          + "\n\nSame with the delay line starting at zero (Simulink's default, no "
          "branch-6 force for the first 0.2 s):\n\n"
          + _table("delay_zero", "Delay 0.2 s, the delay line starting at zero.", zero.table())
-         + "\n\nRobustness of the predictor to its model's delay and gain:\n\n"
-         + _table("robustness", "The Smith predictor with a wrong model delay or gain (delay "
-                  "line holding).", robustness_table(smith.robustness))
+         + "\n\nRobustness of the predictor to its model's delay and gain, on a loop that "
+         "passes through the delay only:\n\n"
+         + _table("robustness", f"The Smith predictor with a wrong model delay or gain (delay "
+                  f"line holding), {smith.robustness_controller} at the paper's gains: only "
+                  f"rows whose loop passes through the delay.",
+                  robustness_table(smith.robustness, smith.robustness_controller))
+         + _delay_bites(smith)
          + f"\n\nThe predictor's branch-6 model (derived from "
          f"the actuator parameters) against a simulated 20 N step of the whole robot: RMS "
          f"mismatch {100 * check.rms_error:.1f} % of the step, largest "
          f"{100 * check.max_error:.1f} % (first milliseconds), final ratio "
          f"{check.final_ratio:.4f}.\n\n" + _images(fig_smith)),
     ]
+
+
+def _bites_finding(d: dict) -> str:
+    """The findings' sentence on where the delay bites, from the Smith study's results."""
+    if "ki_limit_predicted" not in d:
+        return ""
+    text = (f" Fuzzy-PI's feedback barely passes through the delay; force-PI's does, and "
+            f"loses stability above K_I = {d['ki_limit_predicted']:.3g} 1/s (predicted; "
+            f"{d['ki_limit_simulated']:.3g} 1/s simulated), far above the paper's 1.2 1/s.")
+    comp = d.get("compensators")
+    if comp is not None:
+        rows = {r["name"]: r for r in comp["rows"]}
+        smith, bare = rows.get("Smith"), rows.get("none")
+        if smith is not None and bare is not None and smith["settling_time_s"] is not None:
+            verdict = ("does not settle" if bare["settling_time_s"] is None else
+                       f"settles in {bare['settling_time_s']:.2f} s")
+            text += (f" At K_I = {comp['ki']:.3g} 1/s, after a {comp['step']['amplitude_N']:g} "
+                     f"N force step, the bare loop {verdict} and the Smith predictor settles "
+                     f"in {smith['settling_time_s']:.2f} s.")
+    return text
+
+
+def _delay_bites(smith: SmithStudy) -> str:
+    """The stability limit, the compensators and the paper-literal Fig. 14, where they ran."""
+    parts = []
+    lim = smith.limit
+    if lim is not None:
+        parts.append(
+            "\n\nWhere the delay bites: force-PI's loop (measured force fed back) loses "
+            f"stability at K_I = {lim.ki_limit_predicted:.3g} 1/s by the linear branch-6 loop, "
+            f"{lim.ki_limit_simulated:.3g} 1/s in the robot "
+            f"({100 * lim.relative_difference:+.1f} %; K_P = {lim.kp:g}, tau = {lim.delay:g} s):"
+            "\n\n" + _table("delay_limit", "Force-PI's integral-gain sweep at the delay: the "
+                             "linear loop's margins and the simulated verdict.", lim.table()))
+    comp = smith.compensators
+    if comp is not None:
+        parts.append("\n\nThe compensators where the delay bites (docs/smith_predictor.md):"
+                     "\n\n" + _table("compensators", "Force-PI above its stability limit "
+                                      "through the delay, per compensator.", comp.table()))
+    for trace in smith.paper_literal:
+        d = trace.summary()
+        closer = ("the feedback" if d["rms_feedback_minus_undelayed_N"]
+                  < d["rms_plant_minus_undelayed_N"] else "the plant's force")
+        parts.append(
+            f"\n\nEq. (47) read literally, {d['controller']}: the PI's predictor-augmented "
+            f"feedback y_fb differs from the undelayed run's F6 by "
+            f"{d['rms_feedback_minus_undelayed_N']:.3g} N RMS, the plant's delayed force by "
+            f"{d['rms_plant_minus_undelayed_N']:.3g} N; {closer} is the closer to \"the same "
+            "as Fig. 10b\".")
+    return "".join(parts)
 
 
 def _workspace_section(rep: Reproduction, out: Path) -> tuple[str, str]:
@@ -386,7 +440,7 @@ def _findings(rep: Reproduction, r: dict, titles: dict[int, str]) -> list[str]:
              "predicted away: unlike the paper's Fig. 14, the predictor leaves the start-up "
              "transient as it is. With the delay line holding the static command the peaks are "
              + ", ".join(f"{v['peak_internal_force_N']:.1f} N ({k})" for k, v in hold.items())
-             + f"{see(4)}.")
+             + f"{see(4)}." + _bites_finding(r["delay"]))
     red = r["redundancy"]
     big = max(red["sizes_m"])
     late = {c: _mean([x["internal_late"] for x in red["runs"]

@@ -11,7 +11,7 @@ from ..studies.identification import IdentificationStudy
 from ..studies.redundancy import RedundancyStudy
 from ..studies.smith import SmithStudy
 from ..studies.workspace import WorkspaceStudy
-from . import claim_plots, plots, redundancy_plots, workspace_plots
+from . import claim_plots, delay_plots, plots, redundancy_plots, workspace_plots
 
 #: The name of each controller's mean absolute force error (the paper's, the glossary's).
 ERROR_NAMES = {"fuzzy-pi": "E_T", "force-pi": "E_P"}
@@ -26,6 +26,9 @@ FIGURE_FILES = {
     "fig13": "fig13_delay.png",
     "fig14": "fig14_smith.png",
     "internal_delay": "internal_force_delay.png",
+    "fig14_literal": "fig14_paper_literal.png",
+    "delay_limit": "delay_stability_limit.png",
+    "delay_compensators": "delay_compensators.png",
     "run_forces": "forces.png",
     "run_force_error": "force_error.png",
     "run_sliders": "sliders.png",
@@ -53,14 +56,28 @@ FIGURE_CAPTIONS = {
     "fig12": "Analogue of the paper's Fig. 12. The slider positions of the five position branches "
              "against their references (dotted), and their errors.",
     "fig13": "Analogue of the paper's Fig. 13. Driving forces with the transport delay in branch 6"
-             " and no predictor.",
-    "fig14": "Analogue of the paper's Fig. 14. The same delay with the Smith predictor. It looks "
-             "like the figure above when the delay line starts at zero: dead time cannot be "
-             "predicted away, so the start-up transient stays (the tables above give both runs' "
-             "peaks).",
+             " and no predictor: panels (a)-(f) with the delay line holding the static command, "
+             "beside the undelayed run (grey); panel (g) the start-up with the line starting at "
+             "zero, on its own axis (its spike would otherwise set every scale).",
+    "fig14": "Analogue of the paper's Fig. 14, drawn as Fig. 13. The same delay with the Smith "
+             "predictor: compare panels (a)-(f) with the figure above to see what it changes. "
+             "Panel (g) is nearly the figure above's: dead time cannot be predicted away, so "
+             "the start-up transient of a line starting at zero stays.",
     "internal_delay": "No paper figure. The internal-force component n^T F of each delay scenario,"
                       " the delay line holding the static command (its title says which); the "
                       "theoretical forces have none (zero).",
+    "fig14_literal": "The paper's Fig. 14 read literally. Eq. (47) is the transfer to the "
+                     "predictor-augmented feedback y_fb (red), the signal the PI sees, not to the "
+                     "plant's force (blue), which still arrives tau late; the right panels show "
+                     "which of the two is \"the same as\" the undelayed run, per controller. "
+                     "For force-PI y_fb is the undelayed force; fuzzy-PI feeds back the T–S "
+                     "estimate, so its y_fb is no force of the plant at all.",
+    "delay_limit": "No paper figure. Force-PI's integral-gain sweep at the delay: the linear "
+                   "loop's phase margin (a) and the simulated error growth after a force step "
+                   "(b), with the predicted and the simulated stability limits.",
+    "delay_compensators": "No paper figure. Force-PI above its stability limit through the "
+                          "delay: branch 6's error after a force step with each compensator, "
+                          "the settling band shaded; the legend gives each settling time.",
     "run_forces": "Actual against theoretical driving forces.",
     "run_force_error": "Driving-force error, actual minus theory.",
     "run_sliders": "Slider positions and their errors.",
@@ -96,10 +113,17 @@ FIGURE_ALT = {
     "fig12": "Slider positions of branches 1 to 5 against their references over time, and "
              "their position errors",
     "fig13": "Six panels of driving force over time with a 0.2 s delay in branch 6 and no "
-             "predictor, showing the start-up transient",
-    "fig14": "Six panels of driving force over time with the delay and the Smith predictor, "
-             "the start-up transient unchanged",
+             "predictor, the delay line holding, and a wide panel of the start-up force errors "
+             "with the line starting at zero",
+    "fig14": "The same seven panels with the delay and the Smith predictor",
     "internal_delay": "Internal force n^T F against time for each delay scenario",
+    "fig14_literal": "Per controller, branch-6 force over time: the PI's predictor-augmented "
+                     "feedback, the plant's delayed force, the undelayed run and the theory, "
+                     "and their differences from the undelayed run",
+    "delay_limit": "Phase margin and simulated error growth against the integral gain, with "
+                   "vertical lines at the predicted and simulated limits",
+    "delay_compensators": "Branch-6 force error after a 20 N step against time, one curve per "
+                          "compensator, in two panels: nominal and mismatched models",
     "run_forces": "Six panels of the actual against the theoretical driving force over time",
     "run_force_error": "Six panels of the driving-force error over time",
     "run_sliders": "Slider positions against their references over time, and their errors",
@@ -120,7 +144,9 @@ FIGURE_ALT = {
 TRAJECTORY_FIGURES = (FIGURE_FILES["fig7"],)
 IDENTIFICATION_FIGURES = (FIGURE_FILES["fig9"], FIGURE_FILES["fig9_test"])
 COMPARISON_FIGURES = tuple(FIGURE_FILES[k] for k in ("fig10", "fig11", "fig12"))
-SMITH_FIGURES = tuple(FIGURE_FILES[k] for k in ("fig13", "fig14", "internal_delay"))
+SMITH_FIGURES = tuple(FIGURE_FILES[k] for k in ("fig13", "fig14", "internal_delay",
+                                                "fig14_literal", "delay_limit",
+                                                "delay_compensators"))
 RUN_FIGURES = tuple(FIGURE_FILES[k] for k in ("run_forces", "run_force_error", "run_sliders"))
 WORKSPACE_FIGURES = tuple(FIGURE_FILES[k] for k in ("workspace_slices", "workspace_maps",
                                                     "workspace_volume"))
@@ -185,25 +211,42 @@ def comparison_figures(cmp: ControllerComparison, out: Path) -> list[Path]:
 
 
 def smith_figures(study: SmithStudy, out: Path) -> list[Path]:
-    """Figs. 13-14 (from the zero-initialised delay line when it ran) and the internal force."""
+    """Figs. 13-14 redrawn, the internal force, and what else the study ran.
+
+    Figs. 13 and 14 show the held-line runs per branch and, when the zero-line mode ran, its
+    start-up on an axis of its own (:func:`~pusupu.report.delay_plots.draw_delay_forces`);
+    then the paper-literal Fig. 14, the stability limit and the compensators when the study
+    has them.
+    """
     first = next(iter(study.scenarios.values()))
-    figs = study.scenarios.get("zero", first)
-    mode = "delay line starts at 0" if "zero" in study.scenarios else "delay line holds"
+    held = study.scenarios.get("hold", first)
+    zero = study.scenarios.get("zero")
     tau = f"{study.delay:g} s"
-    return [plots.forces_figure([figs.results[1]], out / FIGURE_FILES["fig13"],
-                                labels=[f"{figs.labels[1]}, no predictor ({mode})"],
-                                title=f"Delay {tau} in branch 6, no predictor ({mode}; cf. "
-                                      f"paper Fig. 13)"),
-            plots.forces_figure([figs.results[2]], out / FIGURE_FILES["fig14"],
-                                labels=[f"{figs.labels[2]} ({mode})"],
-                                title=f"Delay {tau} in branch 6 with the Smith predictor "
-                                      f"({mode}; cf. paper Fig. 14)"),
+    figs = [delay_plots.delay_forces_figure(
+                held.results[1], held.results[0], None if zero is None else zero.results[1],
+                out / FIGURE_FILES["fig13"],
+                f"Delay {tau} in branch 6, no predictor (cf. paper Fig. 13)"),
+            delay_plots.delay_forces_figure(
+                held.results[2], held.results[0], None if zero is None else zero.results[2],
+                out / FIGURE_FILES["fig14"],
+                f"Delay {tau} in branch 6 with the Smith predictor (cf. paper Fig. 14)"),
             plots.internal_force_figure(
                 list(first.results), out / FIGURE_FILES["internal_delay"],
                 labels=list(first.labels),
                 title="Internal force $n^T F_{actual}$, delay line "
                       + ("holding the static command" if "hold" in study.scenarios else
                          "starting at 0") + " (delay / Smith study, Sect. 6.3)")]
+    if study.paper_literal:
+        figs.append(delay_plots.paper_literal_figure(
+            study.paper_literal, out / FIGURE_FILES["fig14_literal"],
+            f"Paper-literal Fig. 14: what Eq. (47) transfers, {tau} delay + Smith"))
+    if study.limit is not None:
+        figs.append(delay_plots.stability_limit_figure(study.limit,
+                                                       out / FIGURE_FILES["delay_limit"]))
+    if study.compensators is not None:
+        figs.append(delay_plots.compensators_figure(study.compensators,
+                                                    out / FIGURE_FILES["delay_compensators"]))
+    return figs
 
 
 def run_figures(result: SimulationResult, out: Path) -> list[Path]:

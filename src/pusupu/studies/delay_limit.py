@@ -155,12 +155,34 @@ def _radius(robot: Robot, kp: float, ki: float, delay: float, dt: float) -> floa
     return spectral_radius(closed_loop(plant, pi.to_state_space(), delay_samples(delay, dt)))
 
 
+def tuned_robot(robot: Robot, kp: float, ki: float) -> Robot:
+    """``robot`` with force-PI's gains K_P [-] and K_I [1/s] replaced."""
+    p = robot.params
+    gains = dataclasses.replace(p.controller, force_kp=kp, force_ki=ki)
+    return Robot.from_params(dataclasses.replace(p, controller=gains))
+
+
+def predicted_limit(robot: Robot, kp: float, delay: float, dt: float) -> float:
+    """The linear loop's K_I limit [1/s] at K_P ``kp``, ``delay`` [s] and period ``dt`` [s].
+
+    Raises:
+        InputError: A delay <= 0, or the loop stable up to 100 pi / (2 tau).
+    """
+    if not delay > 0.0:
+        raise InputError(f"predicted_limit: delay must be > 0 s, got {delay!r}")
+    quarter = math.pi / (2.0 * delay)
+    hi = quarter
+    while _radius(robot, kp, hi, delay, dt) < 1.0:
+        hi *= 2.0
+        if hi > 100.0 * quarter:
+            raise InputError(f"delay_limit_study: the linear loop is stable up to K_I = {hi:g}")
+    return _bisect(lambda ki: _radius(robot, kp, ki, delay, dt) >= 1.0, 0.0, hi)
+
+
 def _growth(robot: Robot, kp: float, ki: float, delay: float, base: SimulationSettings,
             engine: str | None) -> tuple[float, float, bool]:
     """(growth, last-third RMS [N], unstable) of the simulated step response."""
-    p = robot.params
-    gains = dataclasses.replace(p.controller, force_kp=kp, force_ki=ki)
-    tuned = Robot.from_params(dataclasses.replace(p, controller=gains))
+    tuned = tuned_robot(robot, kp, ki)
     s = dataclasses.replace(base, controller="force-pi", delay=delay, trajectory="hold",
                             excitation6=STEP)
     try:
@@ -212,12 +234,7 @@ def delay_limit_study(robot: Robot, delay: float = 0.2, kp: float | None = None,
         b = dataclasses.replace(b, duration=6.0)
     kp = robot.params.controller.force_kp if kp is None else float(kp)
     quarter = math.pi / (2.0 * delay)
-    hi = quarter
-    while _radius(robot, kp, hi, delay, b.dt) < 1.0:
-        hi *= 2.0
-        if hi > 100.0 * quarter:
-            raise InputError(f"delay_limit_study: the linear loop is stable up to K_I = {hi:g}")
-    predicted = _bisect(lambda ki: _radius(robot, kp, ki, delay, b.dt) >= 1.0, 0.0, hi)
+    predicted = predicted_limit(robot, kp, delay, b.dt)
     hi_sim = 2.0 * predicted
     while not _growth(robot, kp, hi_sim, delay, b, engine)[2]:
         hi_sim *= 1.5

@@ -24,6 +24,7 @@ from ..errors import MissingDependencyError
 from ..simulation import SimulationSettings
 from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
+from .delay_compensators import COMPENSATORS
 from .dynamics_check import DynamicsCheck, check_dynamics
 from .identification import IdentificationStudy, identification_study
 from .redundancy import REPRODUCTION_SLICE, RedundancyStudy, redundancy_study
@@ -42,6 +43,9 @@ STAGES = ("trajectory and dynamics", "MuJoCo cross-check", "identification", "co
 #: Trajectory samples of the dynamics check and simulated time per run in ``quick`` mode.
 QUICK_SAMPLES = 200
 QUICK_DURATION = 1.0  # [s]
+#: The compensators of a quick reproduction: the bare loop, the predictor, the filtered one.
+QUICK_COMPENSATORS = tuple(c for c in COMPENSATORS
+                           if c.name in ("none", "Smith", "filtered Smith"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,8 +165,10 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
     mujoco_check = timed(STAGES[1], lambda: _mujoco_check(robot, quick))
     ident = timed(STAGES[2], lambda: identification_study(robot))
     ctl = timed(STAGES[3], lambda: compare_controllers(robot, base, engine=engine))
-    smith = timed(STAGES[4], lambda: smith_study(robot, "fuzzy-pi", 0.2, ("hold", "zero"),
-                                                 fuzzy_base, ratios, gains, engine=engine))
+    smith = timed(STAGES[4], lambda: smith_study(
+        robot, "fuzzy-pi", 0.2, ("hold", "zero"), fuzzy_base, ratios, gains, engine=engine,
+        stability_limit=True, compensators=QUICK_COMPENSATORS if quick else COMPENSATORS,
+        paper_literal=True))
     ws = timed(STAGES[5], lambda: workspace_study(robot))
     claim = timed(STAGES[6], lambda: claim_map_study(robot, CLAIM_SLICE, base, engine=engine))
     sizes, seeds, cases, red_duration = REPRODUCTION_SLICE

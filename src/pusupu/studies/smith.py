@@ -15,11 +15,13 @@ import numpy as np
 
 from ..controllers.smith_model import branch6_linear_model
 from ..description.robot import Robot
-from ..errors import DivergenceError
+from ..errors import DivergenceError, InputError
 from ..simulation import SimulationResult, SimulationSettings, simulate
 from ..simulation.metrics import RunMetrics, run_metrics
 from ..simulation.settings import as_settings
+from .delay_compensators import Compensator, CompensatorStudy, compensator_study
 from .delay_limit import DelayLimitStudy, delay_limit_study
+from .smith_feedback import FeedbackTrace, feedback_trace
 
 #: Model-delay ratios and model-gain ratios of the robustness table (the issue's grid).
 DELAY_RATIOS = (0.8, 0.9, 1.0, 1.1, 1.2)
@@ -115,15 +117,38 @@ class RobustnessPoint:
     error: str = ""
 
 
+def passes_through_delay(settings: SimulationSettings) -> bool:
+    """Whether the branch-6 PI's feedback sees the delayed command (its loop has the delay).
+
+    Force-PI feeds back the measured force, and so does fuzzy-PI read as
+    ``"model-reference"`` (the T–S estimate is then its reference). Fuzzy-PI read as
+    ``"model-feedback"`` (the default) feeds back the T–S estimate on the measured pose, which
+    branches 1-5 hold: the delayed command barely reaches it, so a predictor around it is
+    insensitive to its model by structure. The feed-forward-only and all-position controllers
+    have no branch-6 loop.
+    """
+    return settings.controller == "force-pi" or (settings.controller == "fuzzy-pi"
+                                                 and settings.reading == "model-reference")
+
+
 def robustness(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
                base: SimulationSettings | None = None, branch6_model=None,
                engine: str | None = None) -> tuple[RobustnessPoint, ...]:
     """Smith predictor with a mismatched model delay or gain: stable or not, and E.
 
-    The grid is every delay ratio at gain 1 plus every gain ratio at delay ratio 1.
+    The grid is every delay ratio at gain 1 plus every gain ratio at delay ratio 1. Only a
+    loop that passes through the delay (:func:`passes_through_delay`) tells the predictor's
+    robustness; :func:`smith_study` runs force-PI's when the study's controller has none.
+
+    Raises:
+        InputError: ``controller`` (with ``base``'s reading) has no loop through the delay.
     """
     b = dataclasses.replace(as_settings(base, "base"), controller=controller)
+    if not passes_through_delay(b):
+        raise InputError(f"robustness: {controller!r} (reading {b.reading!r}) feeds back no "
+                         f"signal that passes through the delay; its rows would show the "
+                         f"structure, not the predictor's robustness (use 'force-pi')")
     pairs = [(r, 1.0) for r in delay_ratios] + [(1.0, g) for g in gain_ratios if g != 1.0]
     out = []
     for dr, gr in pairs:
@@ -138,9 +163,12 @@ def robustness(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
     return tuple(out)
 
 
-def robustness_table(points: tuple[RobustnessPoint, ...]) -> str:
-    """Markdown table of :func:`robustness`."""
-    lines = ["| model delay / tau | model gain | stable | E1 | E2 | E3 | E4 | E5 | E6 [N] | "
+def robustness_table(points: tuple[RobustnessPoint, ...], controller: str = "force-pi") -> str:
+    """Markdown table of :func:`robustness`, headed by whose loop it is and why only that one."""
+    lines = [f"Rows of {controller}, whose feedback passes through the delay; fuzzy-PI's "
+             "default loop (the T–S estimate on the pose branches 1-5 hold fed back) does not, "
+             "and its rows, insensitive to the model by structure, are left out.", "",
+             "| model delay / tau | model gain | stable | E1 | E2 | E3 | E4 | E5 | E6 [N] | "
              "peak internal [N] |", "|---|---|---|---|---|---|---|---|---|---|"]
     for p in points:
         es = " | ".join(f"{e:.2f}" for e in p.E)
@@ -207,12 +235,19 @@ class SmithStudy:
         delay: Transport delay [s].
         scenarios: One :class:`DelayStudy` per delay-line initial mode run (``"hold"``,
             ``"zero"``).
-        robustness: The predictor-mismatch runs. Only force-PI's loop passes through the
-            delay (fuzzy-PI feeds back the T–S estimate on a pose branches 1-5 hold): for
-            fuzzy-PI these rows show the structure, not the predictor's robustness.
+        robustness: The predictor-mismatch runs, of a loop that passes through the delay only
+            (:func:`passes_through_delay`): the study's controller's, or force-PI's when the
+            study's controller has none (fuzzy-PI's default loop feeds back the T–S estimate
+            on a pose branches 1-5 hold: its rows would show the structure, not robustness).
         model_check: The branch-6 model against a simulated step of the robot.
         limit: Force-PI's K_I stability limit at this delay, predicted and simulated
             (:mod:`pusupu.studies.delay_limit`), or ``None`` when not asked for.
+        robustness_controller: Whose loop the robustness rows are.
+        compensators: The compensators compared on force-PI above its limit
+            (:mod:`pusupu.studies.delay_compensators`), or ``None`` when not asked for.
+        paper_literal: The first mode's delay + Smith run with the PI's feedback recorded
+            (Eq. (47)'s output, :mod:`pusupu.studies.smith_feedback`): the study's controller,
+            then force-PI when that is another; empty when not asked for.
     """
 
     delay: float
@@ -220,14 +255,20 @@ class SmithStudy:
     robustness: tuple[RobustnessPoint, ...]
     model_check: ModelCheck
     limit: DelayLimitStudy | None = None
+    robustness_controller: str = "force-pi"
+    compensators: CompensatorStudy | None = None
+    paper_literal: tuple[FeedbackTrace, ...] = ()
 
     def table(self) -> str:
         """Each scenario's table, the robustness table and the branch-6 model check (the CLI)."""
         c = self.model_check
         return "\n\n".join([*(st.table() for st in self.scenarios.values()),
-                             robustness_table(self.robustness),
+                             robustness_table(self.robustness, self.robustness_controller),
                              *(() if self.limit is None else (
                                  "Force-PI's stability limit in K_I:\n\n" + self.limit.table(),)),
+                             *(() if self.compensators is None else (
+                                 "Compensators where the delay bites:\n\n"
+                                 + self.compensators.table(),)),
                              f"branch-6 model vs simulated step: RMS mismatch "
                              f"{100 * c.rms_error:.1f} % of the step, max "
                              f"{100 * c.max_error:.1f} %, final ratio {c.final_ratio:.4f}"])
@@ -239,6 +280,10 @@ class SmithStudy:
         (undefined: the run did not complete), never NaN.
         """
         return {**{mode: st.to_dict() for mode, st in self.scenarios.items()},
+                "robustness_controller": self.robustness_controller,
+                "robustness_note": ("only rows whose loop passes through the delay: "
+                                    f"{self.robustness_controller}'s; fuzzy-PI's default "
+                                    "feedback (the T-S estimate on the held pose) does not"),
                 "robustness": [{"delay_ratio": p.delay_ratio, "gain_ratio": p.gain_ratio,
                                 "stable": p.stable,
                                 "E": p.E.tolist() if p.stable else None,
@@ -251,14 +296,22 @@ class SmithStudy:
                 **({} if self.limit is None else {
                     "ki_limit_predicted": self.limit.ki_limit_predicted,
                     "ki_limit_simulated": self.limit.ki_limit_simulated,
-                    "stability_limit": self.limit.to_dict()})}
+                    "margins": [{"ki": r.ki, "phase_margin_deg": r.phase_margin,
+                                 "delay_margin_s": r.delay_margin,
+                                 "crossover_rad_s": r.crossover} for r in self.limit.rows],
+                    "stability_limit": self.limit.to_dict()}),
+                **({} if self.compensators is None else {
+                    "compensators": self.compensators.to_dict()}),
+                **({"paper_literal": [t.summary() for t in self.paper_literal]}
+                   if self.paper_literal else {})}
 
 
 def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
                 modes: tuple[str, ...] = ("hold",), base: SimulationSettings | None = None,
                 delay_ratios=DELAY_RATIOS, gain_ratios=GAIN_RATIOS,
                 branch6_model=None, engine: str | None = None,
-                stability_limit: bool = False) -> SmithStudy:
+                stability_limit: bool = False, compensators: tuple[Compensator, ...] = (),
+                paper_literal: bool = False) -> SmithStudy:
     """Delay scenarios for each delay-line mode, the robustness table and the model check.
 
     The first mode also runs predictor + previewed feed-forward; the others do not.
@@ -275,19 +328,38 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         engine: Closed-loop engine (``None``: the default for the settings' plant).
         stability_limit: Also find force-PI's K_I stability limit at ``delay`` (predicted and
             simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 10 s).
+        compensators: Compensators to compare on force-PI above that limit
+            (:func:`~pusupu.studies.delay_compensators.compensator_study`; e.g.
+            :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 45 s); ``()``: none.
+        paper_literal: Also rerun the first mode's delay + Smith case in the Python engine
+            with the PI's feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`),
+            for the study's controller and for force-PI.
 
     Returns:
-        The study.
+        The study. The robustness rows are the study's controller's when its loop passes
+        through the delay, else force-PI's (:func:`passes_through_delay`).
     """
     base = as_settings(base, "base")
     scenarios = {m: delay_study(robot, controller, delay, m, base=base,
                                 branch6_model=branch6_model, with_preview=(i == 0),
                                 engine=engine)
                  for i, m in enumerate(modes)}
-    rob = robustness(robot, controller, delay, delay_ratios, gain_ratios, base=base,
+    rob_controller = (controller if passes_through_delay(
+        dataclasses.replace(base, controller=controller)) else "force-pi")
+    rob = robustness(robot, rob_controller, delay, delay_ratios, gain_ratios, base=base,
                      branch6_model=branch6_model, engine=engine)
     dt = base.dt
     limit = (delay_limit_study(robot, delay, base=dataclasses.replace(base, duration=None),
                                engine=engine) if stability_limit and delay > 0 else None)
+    comp = (compensator_study(robot, delay, base=base, compensators=compensators,
+                              engine=engine) if compensators and delay > 0 else None)
+    traces: tuple[FeedbackTrace, ...] = ()
+    if paper_literal and delay > 0:
+        first = dataclasses.replace(base, delay=delay, smith=True, delay_initial=modes[0])
+        traces = tuple(feedback_trace(robot, dataclasses.replace(first, controller=c),
+                                      branch6_model)
+                       for c in dict.fromkeys((controller, "force-pi")))
     return SmithStudy(delay=delay, scenarios=scenarios, robustness=rob,
-                      model_check=check_branch6_model(robot, dt=dt, engine=engine), limit=limit)
+                      model_check=check_branch6_model(robot, dt=dt, engine=engine), limit=limit,
+                      robustness_controller=rob_controller, compensators=comp,
+                      paper_literal=traces)
