@@ -32,6 +32,8 @@ _REFERENCE: dict[str, Any] = {"color": "0.55", "linewidth": 1.0}
 STARTUP_DELAYS = 3.0
 #: The compensator figure's y range, in step amplitudes (a diverging response is cut there).
 STEP_CLIP = 2.5
+#: One colour per branch in the start-up panel (neither the runs' blue nor the reference grey).
+_BRANCH_COLOURS = ("C1", "C2", "C3", "C4", "C5", "C9")
 #: Panel letters.
 _LETTERS = "abcdefghijklmnopqrstuvwxyz"
 #: One colour per compensator row (matplotlib's ten, then two more).
@@ -100,7 +102,7 @@ def draw_delay_forces(held: SimulationResult, reference: SimulationResult,
         window = startup.t <= STARTUP_DELAYS * startup.settings.delay + 1e-12
         err = startup.forces_actual[window] - startup.forces_theory[window]
         for i in range(6):
-            ax.plot(startup.t[window], err[:, i], color=f"C{i + 2}", linewidth=1.1,
+            ax.plot(startup.t[window], err[:, i], color=_BRANCH_COLOURS[i], linewidth=1.1,
                     label=f"branch {i + 1}")
         ax.axhline(0.0, color="0.4", linewidth=0.6)
         ax.set_xlabel("time t [s]")

@@ -295,7 +295,8 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
         delay: Transport delay in the branch-6 command [s], > 0.
         base: Other settings (dt, record_dt, the trajectory run's duration: default the
             trajectory's); controller, delay, predictor and preview are set per compensator,
-            and the step run holds the robot for :data:`STEP_DURATION`.
+            the delay sits in the command channel (the preview needs it there), and the step
+            run holds the robot for :data:`STEP_DURATION`.
         compensators: What to compare.
         bite: K_I over the predicted limit [-].
         engine: Closed-loop engine; a compensator the compiled engine lacks (the filtered

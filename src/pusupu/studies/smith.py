@@ -269,6 +269,7 @@ class SmithStudy:
                              *(() if self.compensators is None else (
                                  "Compensators where the delay bites:\n\n"
                                  + self.compensators.table(),)),
+                             *(_literal_line(t) for t in self.paper_literal),
                              f"branch-6 model vs simulated step: RMS mismatch "
                              f"{100 * c.rms_error:.1f} % of the step, max "
                              f"{100 * c.max_error:.1f} %, final ratio {c.final_ratio:.4f}"])
@@ -296,14 +297,23 @@ class SmithStudy:
                 **({} if self.limit is None else {
                     "ki_limit_predicted": self.limit.ki_limit_predicted,
                     "ki_limit_simulated": self.limit.ki_limit_simulated,
-                    "margins": [{"ki": r.ki, "phase_margin_deg": r.phase_margin,
-                                 "delay_margin_s": r.delay_margin,
-                                 "crossover_rad_s": r.crossover} for r in self.limit.rows],
+                    "margins": [{"ki": d["ki"], "phase_margin_deg": d["phase_margin"],
+                                 "delay_margin_s": d["delay_margin"],
+                                 "crossover_rad_s": d["crossover"]}
+                                for d in (r.to_dict() for r in self.limit.rows)],
                     "stability_limit": self.limit.to_dict()}),
                 **({} if self.compensators is None else {
                     "compensators": self.compensators.to_dict()}),
                 **({"paper_literal": [t.summary() for t in self.paper_literal]}
                    if self.paper_literal else {})}
+
+
+def _literal_line(trace: FeedbackTrace) -> str:
+    d = trace.summary()
+    return (f"Eq. (47) read literally, {d['controller']}: branch 6's predictor-augmented "
+            f"feedback y_fb minus the undelayed run's force, RMS "
+            f"{d['rms_feedback_minus_undelayed_N']:.3g} N; the plant's delayed force minus it, "
+            f"{d['rms_plant_minus_undelayed_N']:.3g} N")
 
 
 def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
