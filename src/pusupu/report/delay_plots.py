@@ -134,8 +134,8 @@ def draw_paper_literal(traces: Sequence[FeedbackTrace], title: str) -> Figure:
     if not traces:
         raise InputError("paper_literal_figure: no trace to draw")
     n = len(traces)
-    fig = new_figure((FIGURE_WIDTH_IN, 0.7 + 4.3 * n + LEGEND_ROW_IN),
-                     margins=(0.9, 0.15, 0.65, 0.6 + LEGEND_ROW_IN), wspace=0.25, hspace=0.45)
+    fig = new_figure((FIGURE_WIDTH_IN, 0.8 + 4.1 * n + LEGEND_ROW_IN),
+                     margins=(0.9, 0.15, 0.75, 0.6 + LEGEND_ROW_IN), wspace=0.25, hspace=0.32)
     axes = fig.subplots(n, 2, squeeze=False)
     for row, trace in enumerate(traces):
         r, free_run = trace.result, trace.undelayed

@@ -21,7 +21,7 @@ from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
 from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
-from ..studies.smith import SmithStudy, robustness_table
+from ..studies.smith import SmithStudy, passes_through_delay, robustness_table
 from ..visualization import export_html
 from .figures import (
     CLAIM_FIGURES,
@@ -207,8 +207,7 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          + "\n\nRobustness of the predictor to its model's delay and gain, on a loop that "
          "passes through the delay only:\n\n"
          + _table("robustness", f"The Smith predictor with a wrong model delay or gain (delay "
-                  f"line holding), {smith.robustness_controller} at the paper's gains: only "
-                  f"rows whose loop passes through the delay.",
+                  f"line holding), {smith.robustness_controller} at the paper's gains.",
                   robustness_table(smith.robustness, smith.robustness_controller))
          + _delay_bites(smith)
          + f"\n\nThe predictor's branch-6 model (derived from "
@@ -260,12 +259,15 @@ def _delay_bites(smith: SmithStudy) -> str:
         d = trace.summary()
         closer = ("the feedback" if d["rms_feedback_minus_undelayed_N"]
                   < d["rms_plant_minus_undelayed_N"] else "the plant's force")
+        caveat = ("" if passes_through_delay(trace.result.settings) else
+                  " (this controller feeds back the T–S estimate on the pose, so its y_fb is "
+                  "no force of the plant)")
         parts.append(
             f"\n\nEq. (47) read literally, {d['controller']}: the PI's predictor-augmented "
             f"feedback y_fb differs from the undelayed run's F6 by "
             f"{d['rms_feedback_minus_undelayed_N']:.3g} N RMS, the plant's delayed force by "
             f"{d['rms_plant_minus_undelayed_N']:.3g} N; {closer} is the closer to \"the same "
-            "as Fig. 10b\".")
+            f"as Fig. 10b\"{caveat}.")
     return "".join(parts)
 
 
