@@ -2,8 +2,10 @@
 
 Three runs of the 7 s scenario (no delay; delay without the predictor; delay with it), plus the
 beyond-the-paper fix (predictor and a previewed feed-forward), a robustness table over the
-predictor's model delay and gain, and a check of the predictor's branch-6 model against a
-simulated step of the whole robot.
+predictor's model delay and gain (of a loop that passes through the delay only), and a check of
+the predictor's branch-6 model against a simulated step of the whole robot; on request
+force-PI's K_I limit at the delay (:mod:`.delay_limit`), the compensators above it
+(:mod:`.delay_compensators`) and the paper-literal Fig. 14 (:mod:`.smith_feedback`).
 """
 
 from __future__ import annotations
