@@ -24,6 +24,7 @@ from ..errors import MissingDependencyError
 from ..simulation import SimulationSettings
 from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
+from .delay_compensators import COMPENSATORS
 from .dynamics_check import DynamicsCheck, check_dynamics
 from .identification import IdentificationStudy, identification_study
 from .identification_loop import TRAINING_RUNS, InLoopStudy, in_loop_study
@@ -45,6 +46,9 @@ QUICK_SAMPLES = 200
 QUICK_DURATION = 1.0  # [s]
 #: Simulated time of the in-loop stage's training and held-out logs in ``quick`` mode [s].
 QUICK_LOG_DURATION = 5.0  # the LPV T–S model has 832 parameters per branch
+#: The compensators of a quick reproduction: the bare loop, the predictor, the filtered one.
+QUICK_COMPENSATORS = tuple(c for c in COMPENSATORS
+                           if c.name in ("none", "Smith", "filtered Smith"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,8 +173,10 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
     mujoco_check = timed(STAGES[1], lambda: _mujoco_check(robot, quick))
     ident = timed(STAGES[2], lambda: identification_study(robot))
     ctl = timed(STAGES[3], lambda: compare_controllers(robot, base, engine=engine))
-    smith = timed(STAGES[4], lambda: smith_study(robot, "fuzzy-pi", 0.2, ("hold", "zero"),
-                                                 fuzzy_base, ratios, gains, engine=engine))
+    smith = timed(STAGES[4], lambda: smith_study(
+        robot, "fuzzy-pi", 0.2, ("hold", "zero"), fuzzy_base, ratios, gains, engine=engine,
+        stability_limit=True, compensators=QUICK_COMPENSATORS if quick else COMPENSATORS,
+        paper_literal=True))
     ws = timed(STAGES[5], lambda: workspace_study(robot))
     claim = timed(STAGES[6], lambda: claim_map_study(robot, CLAIM_SLICE, base, engine=engine))
     sizes, seeds, cases, red_duration = REPRODUCTION_SLICE
