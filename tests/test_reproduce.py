@@ -144,7 +144,9 @@ def test_bench_quick_json_has_every_key_and_its_ratios_are_those_of_its_parts(ca
             "core_fuzzy_over_force", "sim_core_realtime_factor", "kane_core_us_per_sample",
             "kane_core_over_rnea", "rnea_core_us", "core_errored_over_nominal",
             "core_saturation_over_nominal", "core_compliance_over_nominal",
-            "core_wrench_over_nominal", "core_saturating_over_free")
+            "core_wrench_over_nominal", "core_saturating_over_free",
+            "simulate_many_speedup_1thread", "simulate_many_speedup_2threads", "core_build_s",
+            "core_convert_s", "core_loop_s", "core_build_share")
     for k in keys:
         assert k in data and math.isfinite(data[k]) and data[k] > 0.0, k
     ratios = {"kane_over_rnea": ("kane_us_per_sample", "rnea_us"),

@@ -46,7 +46,8 @@ _API = {
     "identify_from_data": "studies.identification",
     # closed loop
     "SimulationSettings": "simulation", "SimulationResult": "simulation",
-    "simulate": "simulation", "build_scenario": "simulation", "Scenario": "simulation",
+    "simulate": "simulation", "simulate_many": "simulation",
+    "ScenarioFailure": "simulation", "build_scenario": "simulation", "Scenario": "simulation",
     "RunMetrics": "simulation", "Comparison": "simulation", "run_metrics": "simulation",
     "compare": "simulation", "error_parts": "simulation", "parity_fit": "simulation",
     # errors
@@ -84,6 +85,7 @@ __all__ = [
     "RobotParams",
     "RunMetrics",
     "Scenario",
+    "ScenarioFailure",
     "SensorModels",
     "SimulationResult",
     "SimulationSettings",
@@ -116,6 +118,7 @@ __all__ = [
     "run_metrics",
     "save_trajectory",
     "simulate",
+    "simulate_many",
     "track_parameters",
     "training_data",
     "validation_trajectory",
@@ -180,6 +183,7 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
         Comparison,
         RunMetrics,
         Scenario,
+        ScenarioFailure,
         SimulationResult,
         SimulationSettings,
         build_scenario,
@@ -188,6 +192,7 @@ if TYPE_CHECKING:  # what the lazy names resolve to, for type checkers and IDEs
         parity_fit,
         run_metrics,
         simulate,
+        simulate_many,
     )
     from .studies.identification import identify_from_data
     from .workspace import (

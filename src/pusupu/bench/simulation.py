@@ -24,6 +24,13 @@ its time counts.
   (force-PI, over ``nominal``), and ``saturating_over_free`` (controller ``position`` on a plant
   with 1 A drives and rail 1 moved 1 mm out: drives on their limit, over the same run with
   ``saturation`` off).
+* ``simulate_many_speedup_2threads`` (``_1thread``): N :func:`simulate` calls over one
+  :func:`simulate_many` call of the same N scenarios on 2 (1) threads, the median of per-round
+  ratios measured back to back (the results first checked equal, bit for bit);
+  ``simulate_many_n``: N.
+* ``core_build_s`` / ``core_convert_s`` / ``core_loop_s``: one 1 ms force-PI :func:`simulate`'s
+  parts with the core (:func:`build_scenario`, its conversion to the core's input, the C++
+  loop), medians; ``core_build_share``: build and conversion over the three.
 """
 
 from __future__ import annotations
@@ -31,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import tempfile
+import time
 from typing import Any
 
 import numpy as np
@@ -40,8 +48,15 @@ from pusupu import compiled
 from pusupu.description.robot import load_robot
 from pusupu.dynamics import PinocchioModel
 from pusupu.report import write_report
-from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
-from pusupu.simulation.core_scenario import core_plant
+from pusupu.simulation import (
+    SimulationResult,
+    SimulationSettings,
+    build_scenario,
+    run_metrics,
+    simulate,
+    simulate_many,
+)
+from pusupu.simulation.core_scenario import core_plant, core_scenario
 from pusupu.simulation.engines import core, python
 from pusupu.studies.reproduction import reproduce
 
@@ -153,6 +168,65 @@ def _core_variants(robot, duration: float, rounds: int) -> dict[str, float]:
     return out
 
 
+#: The simulate_many benchmark's scenarios: a claim-map-like mix (both controllers, both
+#: readings, two speeds), each varying what a sweep varies.
+MANY_CASES = tuple(dict(controller=c, reading=r, speed_scale=v)
+                   for c in ("fuzzy-pi", "force-pi") for r in ("model-feedback", "model-reference")
+                   for v in (1.0, 2.0))
+
+
+def _same(a: SimulationResult, b: SimulationResult) -> bool:
+    """Every array of two results identical, bit for bit."""
+    return all(np.array_equal(getattr(a, f.name), getattr(b, f.name))
+               for f in dataclasses.fields(SimulationResult)
+               if isinstance(getattr(a, f.name), np.ndarray))
+
+
+def _many(robot, duration: float, rounds: int) -> dict[str, float]:
+    """N single calls over one simulate_many call (1 and 2 threads), results checked first."""
+    cases = [SimulationSettings(duration=duration, **kw) for kw in MANY_CASES]  # type: ignore[arg-type]
+    singles = [simulate(robot, s) for s in cases]
+    for threads in (1, 2):
+        got = simulate_many(robot, cases, threads=threads)
+        assert all(isinstance(g, SimulationResult) and _same(a, g)
+                   for a, g in zip(singles, got, strict=True)), "simulate_many differs"
+    ratios: dict[int, list[float]] = {1: [], 2: []}
+    for _ in range(rounds):  # back to back, so that all see the same machine load
+        t0 = time.perf_counter()
+        for s in cases:
+            simulate(robot, s)
+        single = time.perf_counter() - t0
+        for threads in (1, 2):
+            t0 = time.perf_counter()
+            simulate_many(robot, cases, threads=threads)
+            ratios[threads].append(single / (time.perf_counter() - t0))
+    return {"simulate_many_n": float(len(cases)),
+            "simulate_many_speedup_1thread": float(np.median(ratios[1])),
+            "simulate_many_speedup_2threads": float(np.median(ratios[2]))}
+
+
+def _build_share(robot, duration: float, rounds: int) -> dict[str, float]:
+    """The parts of one simulate call with the core: build, conversion, loop [s]."""
+    s = SimulationSettings(controller="force-pi", duration=duration)
+    _check_run(simulate(robot, s))
+    build, convert, loop = [], [], []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        sc = build_scenario(robot, s)
+        t1 = time.perf_counter()
+        csc = core_scenario(sc)
+        t2 = time.perf_counter()
+        raw = compiled.load().run_closed_loop(csc)
+        assert raw["divergence"] is None
+        build.append(t1 - t0)
+        convert.append(t2 - t1)
+        loop.append(float(raw["loop_s"]))
+    out = {"core_build_s": float(np.median(build)), "core_convert_s": float(np.median(convert)),
+           "core_loop_s": float(np.median(loop))}
+    out["core_build_share"] = (out["core_build_s"] + out["core_convert_s"]) / sum(out.values())
+    return out
+
+
 def run(quick: bool = False) -> dict[str, float]:
     """Time the closed-loop scenario (both controllers) and, unless quick, the reproduction."""
     robot = load_robot()
@@ -178,6 +252,8 @@ def run(quick: bool = False) -> dict[str, float]:
     out["sim_us_per_step"] = 1e6 * out["sim_wall_s"] / steps
     out.update(_core(robot, duration, 3 if quick else 7, 300 if quick else 3000))
     out.update(_core_variants(robot, duration, 5 if quick else 15))
+    out.update(_many(robot, duration, 3 if quick else 5))
+    out.update(_build_share(robot, duration, 3 if quick else 7))
     out["core_speedup_over_python"] = out["sim_us_per_step"] / out["core_step_us"]
     if not quick:
         with tempfile.TemporaryDirectory() as d:

@@ -2,11 +2,13 @@
 
 Build, then run: :func:`build_scenario` turns a robot and :class:`SimulationSettings` into a
 :class:`Scenario` of plain arrays; an engine (``"core"``, compiled, or ``"python"``, the
-reference) runs it; :func:`simulate` does both and returns a :class:`SimulationResult`.
+reference) runs it; :func:`simulate` does both and returns a :class:`SimulationResult`;
+:func:`simulate_many` runs many scenarios on threads.
 """
 
 from ..options import CONTROLLERS, DELAY_INITIAL, ENGINES, READINGS, TRAJECTORIES
 from .decomposition import ErrorParts, ParityFit, error_parts, parity_fit
+from .many import ScenarioFailure, simulate_many
 from .metrics import (
     PAPER_TABLE1,
     Comparison,
@@ -34,6 +36,7 @@ __all__ = [
     "ParityFit",
     "RunMetrics",
     "Scenario",
+    "ScenarioFailure",
     "SimulationResult",
     "SimulationSettings",
     "build_scenario",
@@ -45,4 +48,5 @@ __all__ = [
     "parity_fit",
     "run_metrics",
     "simulate",
+    "simulate_many",
 ]

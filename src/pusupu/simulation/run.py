@@ -70,7 +70,21 @@ def simulate(robot: Robot, settings: SimulationSettings | None = None,
         out = python.run(sc, progress, make_plant(sc, settings=plant_settings))
     else:
         out = run_engine(sc, progress)
-    result = assemble(sc, out, time.perf_counter() - wall0)
+    return finish(sc, out, time.perf_counter() - wall0)
+
+
+def finish(sc: Scenario, out: EngineOutput, wall: float) -> SimulationResult:
+    """The result of an engine's output: assembled, its feedback warnings raised.
+
+    Args:
+        sc: The scenario the engine ran.
+        out: The engine's output.
+        wall: Wall time of the build and the run [s].
+
+    Raises:
+        DivergenceError: The run stopped early (the error carries the partial result).
+    """
+    result = assemble(sc, out, wall)
     _warn_feedback(sc, out)
     if out.divergence is not None:
         msg, quantity = describe(sc, out.divergence)
@@ -134,9 +148,9 @@ def _warn_feedback(sc: Scenario, out: EngineOutput) -> None:
                 parts.append(f"{tables.input_names[i]!r} by up to {e:.6g}{unit}")
         warnings.warn(f"fuzzy-PI feedback: the measured pose left the T-S model's training "
                       f"range in {out.clamped_steps} of {steps} control periods and was clamped "
-                      f"({'; '.join(parts)})", ExtrapolationWarning, stacklevel=3)
+                      f"({'; '.join(parts)})", ExtrapolationWarning, stacklevel=4)
     if out.uncovered_steps:
         warnings.warn(f"fuzzy-PI feedback: in {out.uncovered_steps} of {steps} control periods "
                       "the measured pose fired no stored T-S rule (a grid cell never visited "
                       "in training); the nearest rule's local model was extrapolated",
-                      UncoveredInputWarning, stacklevel=3)
+                      UncoveredInputWarning, stacklevel=4)

@@ -25,7 +25,15 @@ import numpy as np
 from ..description.robot import Robot
 from ..errors import DivergenceError
 from ..identification import TSFuzzyModel
-from ..simulation import Comparison, SimulationSettings, compare, simulate
+from ..simulation import (
+    Comparison,
+    ScenarioFailure,
+    SimulationResult,
+    SimulationSettings,
+    compare,
+    simulate,
+    simulate_many,
+)
 from ..simulation.scenario import Feedback
 from ..simulation.settings import as_settings
 
@@ -39,6 +47,8 @@ CLAIM_UNITS = {"E_T": "N", "E_P": "N", "Q_P": "-", "gain": "-", "fuzzy_better": 
                "E_T_internal": "N", "E_T_common": "N", "E_P_internal": "N", "E_P_common": "N",
                "fuzzy_wins": "-", "mean_gain": "-", "E_T_mean": "N", "E_P_mean": "N",
                "internal_T": "N", "internal_P": "N"}
+#: The two runs of a claim point, in the order they run (and the first failure is reported).
+CLAIM_CONTROLLERS = ("fuzzy-pi", "force-pi")
 #: The claim columns a SPEC keeps unless it names others.
 DEFAULT_CLAIM_METRICS = ("fuzzy_wins", "mean_gain", "E_T", "E_P")
 
@@ -93,7 +103,7 @@ def claim_point(robot: Robot, settings: SimulationSettings | None = None, *,
     """
     s = as_settings(settings)
     runs = {}
-    for c in ("fuzzy-pi", "force-pi"):
+    for c in CLAIM_CONTROLLERS:
         try:
             runs[c] = simulate(robot, dataclasses.replace(s, controller=c),
                                branch6_model if c == "fuzzy-pi" else None,
@@ -280,8 +290,11 @@ class ClaimMapStudy:
 
 def claim_map_study(robot: Robot, axes: Mapping[str, Sequence[Any]] | None = None,
                     base: SimulationSettings | None = None, *,
-                    engine: str | None = None) -> ClaimMapStudy:
+                    engine: str | None = None, threads: int | None = None) -> ClaimMapStudy:
     """Run a claim map in-process (no Dask): both controllers at every grid point.
+
+    Every run of the map goes to one :func:`~pusupu.simulation.simulate_many` call (the
+    same numbers as :func:`claim_point` point by point, on ``threads`` threads).
 
     Args:
         robot: The robot (its default T–S model is the fuzzy-PI's feedback, fitted once).
@@ -289,20 +302,35 @@ def claim_map_study(robot: Robot, axes: Mapping[str, Sequence[Any]] | None = Non
             their Cartesian product, the last axis fastest.
         base: The settings every point starts from (default: the defaults).
         engine: Closed-loop engine (``None``: the default for the settings' plant).
+        threads: Simulation threads (``None``: the CPU count).
 
     Returns:
-        The map; a point where a run diverged is a row with its error.
+        The map; a point where a run diverged is a row with its error (the fuzzy-PI run's
+        when both did, as :func:`claim_point` words it).
+
+    Raises:
+        SettingError: A grid value the settings refuse.
+        PusupuError: A run failed other than by diverging (the first such, in grid order).
     """
     grid = {k: tuple(v) for k, v in (CLAIM_SLICE if axes is None else axes).items()}
     b = as_settings(base, "base")
     t0 = time.perf_counter()
+    points = [tuple(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())]
+    runs = [dataclasses.replace(b, **dict(values), controller=c)
+            for values in points for c in CLAIM_CONTROLLERS]
+    entries = simulate_many(robot, runs, engine=engine, threads=threads)
     rows = []
-    for combo in itertools.product(*grid.values()):
-        values = tuple(zip(grid, combo, strict=True))
-        try:
-            settings = dataclasses.replace(b, **dict(values))
-            cols = claim_columns(claim_point(robot, settings, engine=engine))
-            rows.append(ClaimRow(values=values, columns=cols))
-        except DivergenceError as exc:
-            rows.append(ClaimRow(values=values, columns={}, error=str(exc)))
+    for i, values in enumerate(points):
+        pair = entries[len(CLAIM_CONTROLLERS) * i:len(CLAIM_CONTROLLERS) * (i + 1)]
+        errors = []
+        for c, entry in zip(CLAIM_CONTROLLERS, pair, strict=True):
+            if isinstance(entry, ScenarioFailure):
+                if not isinstance(entry.error, DivergenceError):
+                    raise entry.error
+                errors.append(f"{c}: {entry.error}")
+        fuzzy, force = pair
+        if errors:
+            rows.append(ClaimRow(values=values, columns={}, error=errors[0]))
+        elif isinstance(fuzzy, SimulationResult) and isinstance(force, SimulationResult):
+            rows.append(ClaimRow(values=values, columns=claim_columns(compare(fuzzy, force))))
     return ClaimMapStudy(axes=grid, base=b, rows=tuple(rows), wall_s=time.perf_counter() - t0)

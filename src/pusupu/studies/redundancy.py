@@ -27,7 +27,14 @@ import numpy as np
 from ..description.robot import Robot
 from ..description.trajectory_file import desired_path
 from ..errors import DivergenceError, InputError
-from ..simulation import SimulationResult, SimulationSettings, internal_force, simulate
+from ..simulation import (
+    ScenarioFailure,
+    SimulationResult,
+    SimulationSettings,
+    internal_force,
+    simulate,
+    simulate_many,
+)
 from ..simulation.settings import as_settings
 
 #: The controllers compared: the paper's two hybrid schemes and the two all-position ones.
@@ -189,16 +196,38 @@ def _summary(result: SimulationResult, controller: str, size: float, seed: int,
         saturated_drives=sum(1 for n in result.saturated_steps if n > 0), error=error)
 
 
-def _one(job: tuple[Robot, SimulationSettings, str, float, int, bool, str | None]
-         ) -> RedundancyRun:
+_Job = tuple[Robot, SimulationSettings, str, float, int, bool, str | None]
+
+
+def _one(job: _Job) -> RedundancyRun:
     robot, s, controller, size, seed, compliance, engine = job
     try:
         res = simulate(robot, s, engine=engine)
     except DivergenceError as exc:
-        if not isinstance(exc.partial, SimulationResult) or exc.partial.t.size == 0:
-            raise
-        return _summary(exc.partial, controller, size, seed, compliance, str(exc))
+        return _diverged(job, exc)
     return _summary(res, controller, size, seed, compliance)
+
+
+def _diverged(job: _Job, exc: DivergenceError) -> RedundancyRun:
+    """The summary of a run up to its divergence (re-raised when nothing was recorded)."""
+    _, _, controller, size, seed, compliance, _ = job
+    if not isinstance(exc.partial, SimulationResult) or exc.partial.t.size == 0:
+        raise exc
+    return _summary(exc.partial, controller, size, seed, compliance, str(exc))
+
+
+def _threaded(robot: Robot, jobs: Sequence[_Job], engine: str | None) -> list[RedundancyRun]:
+    """Every job in this process, through :func:`~pusupu.simulation.simulate_many`."""
+    out = []
+    for job, entry in zip(jobs, simulate_many(robot, [j[1] for j in jobs], engine=engine),
+                          strict=True):
+        if isinstance(entry, ScenarioFailure):
+            if not isinstance(entry.error, DivergenceError):
+                raise entry.error
+            out.append(_diverged(job, entry.error))
+        else:
+            out.append(_summary(entry, *job[2:6]))
+    return out
 
 
 def fit_line(sizes: np.ndarray, values: np.ndarray) -> LinearFit:
@@ -228,7 +257,8 @@ def redundancy_study(robot: Robot, base: SimulationSettings | None = None, *,
         sizes: Assembly-error sizes [m] (0: the nominal plant, one run).
         seeds: Seeds of each size > 0.
         compliance: Transmission cases to run (False rigid, True compliant).
-        workers: Processes running the simulations (1: in this process).
+        workers: Processes running the simulations (1: in this process, on threads:
+            :func:`~pusupu.simulation.simulate_many`).
         engine: Closed-loop engine (``None``: the default for the settings).
 
     Returns:
@@ -258,7 +288,7 @@ def redundancy_study(robot: Robot, base: SimulationSettings | None = None, *,
                                             if size > 0 else None)
                     jobs.append((robot, s, c, float(size), int(seed), bool(comp), engine))
     if workers == 1:
-        runs = [_one(j) for j in jobs]
+        runs = _threaded(robot, jobs, engine)
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
             runs = list(pool.map(_one, jobs))

@@ -9,6 +9,7 @@ simulated step of the whole robot.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,7 +17,13 @@ import numpy as np
 from ..controllers.smith_model import branch6_linear_model
 from ..description.robot import Robot
 from ..errors import DivergenceError
-from ..simulation import SimulationResult, SimulationSettings, simulate
+from ..simulation import (
+    ScenarioFailure,
+    SimulationResult,
+    SimulationSettings,
+    simulate,
+    simulate_many,
+)
 from ..simulation.metrics import RunMetrics, run_metrics
 from ..simulation.settings import as_settings
 from .delay_limit import DelayLimitStudy, delay_limit_study
@@ -88,8 +95,8 @@ def delay_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
     if with_preview:
         cases.append((f"delay {delay:g} s + Smith + preview", dataclasses.replace(
             b, delay=delay, smith=True, delay_initial=delay_initial, delay_preview=True)))
-    results = tuple(simulate(robot, s, branch6_model=branch6_model, engine=engine)
-                    for _, s in cases)
+    results = tuple(_completed(simulate_many(robot, [s for _, s in cases], branch6_model,
+                                             engine=engine)))
     return DelayStudy(labels=tuple(lab for lab, _ in cases), results=results,
                       metrics=tuple(run_metrics(r) for r in results))
 
@@ -125,17 +132,29 @@ def robustness(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
     """
     b = dataclasses.replace(as_settings(base, "base"), controller=controller)
     pairs = [(r, 1.0) for r in delay_ratios] + [(1.0, g) for g in gain_ratios if g != 1.0]
+    runs = [dataclasses.replace(b, delay=delay, smith=True, smith_delay_ratio=dr,
+                                smith_gain_ratio=gr) for dr, gr in pairs]
     out = []
-    for dr, gr in pairs:
-        s = dataclasses.replace(b, delay=delay, smith=True, smith_delay_ratio=dr,
-                                smith_gain_ratio=gr)
-        try:
-            m = run_metrics(simulate(robot, s, branch6_model=branch6_model, engine=engine))
-            out.append(RobustnessPoint(dr, gr, True, m.E, m.peak_internal_force))
-        except DivergenceError as exc:
+    for (dr, gr), entry in zip(pairs, simulate_many(robot, runs, branch6_model, engine=engine),
+                               strict=True):
+        if isinstance(entry, ScenarioFailure):
+            if not isinstance(entry.error, DivergenceError):
+                raise entry.error
             out.append(RobustnessPoint(dr, gr, False, np.full(6, np.nan), float("nan"),
-                                       str(exc)))
+                                       str(entry.error)))
+        else:
+            m = run_metrics(entry)
+            out.append(RobustnessPoint(dr, gr, True, m.E, m.peak_internal_force))
     return tuple(out)
+
+
+def _completed(entries: Sequence[SimulationResult | ScenarioFailure]
+               ) -> list[SimulationResult]:
+    """The results of :func:`simulate_many`; its first failure raised as the error it was."""
+    for e in entries:
+        if isinstance(e, ScenarioFailure):
+            raise e.error
+    return [e for e in entries if isinstance(e, SimulationResult)]
 
 
 def robustness_table(points: tuple[RobustnessPoint, ...]) -> str:
