@@ -14,9 +14,13 @@ its own URDF and closures, so every engine loading them runs the errored mechani
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
+import threading
+import weakref
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -100,6 +104,29 @@ _MATERIALS = {
 }
 
 
+def _per_robot(fn: Callable[[Robot], str]) -> Callable[[Robot], str]:
+    """``fn`` computed once per Robot object (a Robot is frozen; its texts are strings).
+
+    Every scenario build asks for the robot's fingerprint and its URDF (~2 ms each for the
+    default robot); they are kept while the robot lives.
+    """
+    cache: weakref.WeakKeyDictionary[Robot, str] = weakref.WeakKeyDictionary()
+    lock = threading.Lock()
+
+    @functools.wraps(fn)
+    def wrapper(robot: Robot) -> str:
+        with lock:
+            hit = cache.get(robot)
+        if hit is None:
+            hit = fn(robot)
+            with lock:
+                cache[robot] = hit
+        return hit
+
+    return wrapper
+
+
+@_per_robot
 def urdf_text(robot: Robot) -> str:
     """The URDF document (a tree: base, middle UPU chain, platform, six legs)."""
     g = robot.params.geometry
@@ -188,11 +215,13 @@ def closures(robot: Robot) -> dict:
     }
 
 
+@_per_robot
 def closures_text(robot: Robot) -> str:
     """The closure file's JSON text (stable formatting)."""
     return json.dumps(closures(robot), indent=2, allow_nan=False) + "\n"
 
 
+@_per_robot
 def robot_fingerprint(robot: Robot) -> str:
     """The robot's identity: the first 16 hex digits of SHA-256(URDF text + closure-file text).
 

@@ -42,7 +42,7 @@ from ..description.assembly import AssemblyErrors
 from ..description.robot import Robot
 from ..description.trajectory_file import desired_path, max_slider_speed
 from ..description.urdf import robot_fingerprint
-from ..dynamics import KaneModel, PinocchioModel, SliderFriction
+from ..dynamics import PinocchioModel, SliderFriction
 from ..errors import DivergenceError, InputError, SettingError
 from ..force_models import default_branch6_model
 from ..identification import TSFuzzyModel
@@ -50,6 +50,7 @@ from ..identification.rule_tables import RuleTables
 from ..options import ALL_POSITION_CONTROLLERS
 from ..validation import require_memory
 from ..wrench_file import read_wrench
+from .desired_motion import desired_motion
 from .settings import SimulationSettings, as_settings
 
 #: Peak memory of :func:`build_scenario` per control step [bytes]: 3.55 kB measured with
@@ -315,6 +316,11 @@ class Scenario:
 _bank_matrices = functools.lru_cache(maxsize=16)(BankMatrices.from_params)
 
 
+#: The servo's poles per (motor, gains, axis mass): an eigenvalue problem per build otherwise
+#: (the parameters are frozen; the poles array is only read).
+_servo_poles = functools.lru_cache(maxsize=16)(closed_loop_poles)
+
+
 def _check_servo(robot: Robot) -> None:
     """Raise when the position servo's continuous closed loop is unstable.
 
@@ -323,7 +329,7 @@ def _check_servo(robot: Robot) -> None:
     """
     p = robot.params
     axis_mass = p.motor.reflected_inertia + p.inertia.slider_mass + robot.total_mass / 6.0
-    poles = closed_loop_poles(p.motor, p.controller, axis_mass)
+    poles = _servo_poles(p.motor, p.controller, axis_mass)
     if np.max(poles.real) >= 0.0:
         worst = poles[np.argmax(poles.real)]
         raise DivergenceError(f"the position servo with these gains is unstable: closed-loop "
@@ -462,13 +468,14 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     n_steps = step_count(duration, s)
     every = int(round(s.record_dt / dt))
 
-    # Desired motion, slider references and theoretical forces at every control instant.
+    # Desired motion, slider references and theoretical forces at every control instant
+    # (computed once per robot, shipped path and time grid; read-only arrays).
     t_all = np.arange(n_steps + 1) * dt
-    pose_d, vel_d, acc_d = spec.evaluate(t_all)
-    kane = KaneModel(robot)
-    ident = kane.inverse_dynamics(pose_d, vel_d, acc_d)
-    F_theory = ident.forces
-    s_ref, v_ref, a_ref = kane.slider_motion(pose_d, vel_d, acc_d)
+    motion = desired_motion(robot, spec, s.trajectory, s.speed_scale, s.amplitude_scale, dt,
+                            n_steps)
+    pose_d = motion.pose
+    F_theory, n_theory = motion.forces, motion.internal_direction
+    s_ref, v_ref, a_ref = motion.sliders, motion.slider_rates, motion.slider_accelerations
     _check_speed(robot, v_ref, dt, s)
     inertia_ff = (motor.reflected_inertia * a_ref[:, 5] if s.inertia_feedforward
                   else np.zeros(n_steps + 1))
@@ -489,7 +496,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     state0 = BankState.at_rest(F0, plant_r.params.motor, gains, servoed)
     internal = None
     if s.controller == "internal-force":
-        n_dir = np.ascontiguousarray(ident.internal_direction)
+        n_dir = n_theory
         internal = InternalForceLaw(kp=s.internal_kp, ki=s.internal_ki,
                                     reference=np.einsum("nk,nk->n", F_theory, n_dir),
                                     direction=n_dir)
@@ -555,4 +562,4 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
         max_closure_m=s.max_closure_m,
         max_force_n=s.max_force_n,
         max_current_a=s.max_current_a, pose_desired=pose_d, slider_ref_all=s_ref,
-        forces_theory=F_theory, internal_direction=ident.internal_direction)
+        forces_theory=F_theory, internal_direction=n_theory)
