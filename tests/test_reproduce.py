@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import pusupu.report.document as document
+import pusupu.report.figure_set as figure_set
 import pusupu.studies.reproduction as reproduction
 from pusupu.cli import main
 from pusupu.description.urdf import robot_fingerprint
@@ -44,6 +45,7 @@ def without_figures(monkeypatch):
     For the tests of the output folder (refusal, --force, an interrupted write), whose subject
     is which files are replaced and when, not what the figures show.
     """
+    monkeypatch.setattr(document, "render_figures", lambda rep, out: {})
     monkeypatch.setattr(document, "_sections", lambda rep, out: [])
     monkeypatch.setattr(document, "_workspace_section", lambda rep, out: ("6. Workspace", "-"))
     monkeypatch.setattr(document, "_claim_section", lambda rep, out: ("Claim map", "-"))
@@ -72,8 +74,23 @@ def quick_report(tmp_path_factory, quick_rep):
         mp.setattr(reproduction, "reproduce", lambda *a, **k: quick_rep)
         mp.setattr(plots, "_finish", keep)
         mp.setattr(workspace_plots, "_finish", keep)
+        mp.setattr(figure_set, "RENDER_PROCESSES", 1)  # drawn here, so that DRAWN sees them
         assert main(["reproduce", "--quick", "--out", str(out)]) == 0
     return out
+
+
+def test_figures_drawn_in_processes_are_the_same_files(quick_rep, quick_report, tmp_path,
+                                                      monkeypatch):
+    """Figures drawn on two forked processes are byte for byte those drawn in-process."""
+    monkeypatch.setattr(figure_set, "GROUPS", {g: figure_set.GROUPS[g]
+                                               for g in ("claim", "redundancy", "trajectory")})
+    monkeypatch.setattr(figure_set, "RENDER_PROCESSES", 2)
+    drawn = figure_set.render_figures(quick_rep, tmp_path)
+    assert drawn.keys() == figure_set.GROUPS.keys()
+    for group, paths in drawn.items():
+        assert paths == figure_set.drawn(tmp_path, figure_set.GROUPS[group][2])
+        for p in paths:
+            assert p.read_bytes() == (quick_report / p.name).read_bytes(), p.name
 
 
 def _numbers(obj):

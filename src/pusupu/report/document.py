@@ -23,6 +23,7 @@ from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
 from ..visualization import export_html
+from .figure_set import drawn, render_figures
 from .figures import (
     CLAIM_FIGURES,
     COMPARISON_FIGURES,
@@ -33,13 +34,6 @@ from .figures import (
     WORKSPACE_FIGURES,
     alt_text,
     caption,
-    claim_figures,
-    comparison_figures,
-    identification_figures,
-    redundancy_figures,
-    smith_figures,
-    trajectory_figures,
-    workspace_figures,
 )
 from .render import doc_pages, heading_slug, link_docs, report_html, write_docs
 
@@ -125,9 +119,9 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
     smith = rep.smith
     rb = ident.models.rule_base
     ms = cmp.metrics
-    fig_id = identification_figures(ident, out)
-    fig_cmp = comparison_figures(cmp, out)
-    fig_smith = smith_figures(smith, out)
+    fig_id = drawn(out, IDENTIFICATION_FIGURES)
+    fig_cmp = drawn(out, COMPARISON_FIGURES)
+    fig_smith = drawn(out, SMITH_FIGURES)
     hold, zero = smith.scenarios["hold"], smith.scenarios["zero"]
     check = smith.model_check
     mj = rep.mujoco
@@ -154,7 +148,7 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          + _table("dynamics", "Kane's method against the Pinocchio closed-loop reference: "
                   "force range, largest relative difference and closure residual per set of "
                   "states.", dyn.table()) + "\n\n" + mujoco_text
-         + "\n\n" + _images(trajectory_figures(ident, out))),
+         + "\n\n" + _images(drawn(out, TRAJECTORY_FIGURES))),
         ("2. T–S fuzzy identification (paper Fig. 9)",
          f"T–S model per branch (grid partition {tuple(rb.partitions)}, product t-norm, RLS "
          f"with alpha = 1e4, {ident.prior} prior), {rb.n_rules} rules stored, fitted in "
@@ -231,7 +225,7 @@ def _workspace_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"force maps). Definitions and the design sweep: docs/workspace.md.\n\n"
             + _table("workspace", "Our layout's workspace beside the paper's literal layout "
                      "(under our limits, and relaxed).", ws.table())
-            + "\n\n" + _images(workspace_figures(ws, out)))
+            + "\n\n" + _images(drawn(out, WORKSPACE_FIGURES)))
 
 
 def _fit_sentence(label: str, E: tuple[float, ...] | list[float]) -> str:
@@ -272,7 +266,7 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"{n_ok} completed) in {claim.wall_s:.1f} s. The full map is "
             "`pusupu sweep examples/claim_map.toml` (docs/results.md). Computed from the "
             "points:\n\n" + "\n".join(f"* {c}" for c in claim.conclusion()) + "\n\n"
-            + _images(claim_figures(claim, out)) + "\n\n"
+            + _images(drawn(out, CLAIM_FIGURES)) + "\n\n"
             + _table("claim_points", "Every point of the claim map's slice: its settings, "
                      "the branches fuzzy-PI wins, mean E_T and E_P.", claim.table()))
 
@@ -303,7 +297,7 @@ def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             "all-position control; the paper's hybrid schemes, branch 6 force-controlled, "
             "keep it at their force loop's error. The full grid (more sizes and seeds, "
             "compliant screws): `pusupu redundancy`; discussion in docs/redundancy.md.\n\n"
-            + _images(redundancy_figures(red, out)) + "\n\n"
+            + _images(drawn(out, REDUNDANCY_FIGURES)) + "\n\n"
             + _table("redundancy", "Internal force n^T F (peak, held at the end, RMS) and peak "
                      "current per controller against the assembly-error size, with the peak's "
                      "linear fit.", red.table()))
@@ -463,6 +457,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
     rep.identification.models.save(out / "ts_models.npz")
     for c, run in rep.controllers.runs.items():
         run.save(out / f"{c}.npz")
+    render_figures(rep, out)  # every figure at once, on worker processes
     sections = _sections(rep, out)
     sections.append(("5. Animation", f"Meshcat standalone animation of the fuzzy-PI run: "
                      f"[animation.html](animation.html) ({info.size_bytes / 1e6:.2f} MB, "
