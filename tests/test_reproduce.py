@@ -45,7 +45,7 @@ def without_figures(monkeypatch):
     For the tests of the output folder (refusal, --force, an interrupted write), whose subject
     is which files are replaced and when, not what the figures show.
     """
-    monkeypatch.setattr(document, "render_figures", lambda rep, out: {})
+    monkeypatch.setattr(figure_set, "GROUPS", {})
     monkeypatch.setattr(document, "_sections", lambda rep, out: [])
     monkeypatch.setattr(document, "_workspace_section", lambda rep, out: ("6. Workspace", "-"))
     monkeypatch.setattr(document, "_claim_section", lambda rep, out: ("Claim map", "-"))

@@ -23,7 +23,7 @@ from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import robustness_table
 from ..visualization import export_html
-from .figure_set import drawn, render_figures
+from .figure_set import FigureJob, drawn
 from .figures import (
     CLAIM_FIGURES,
     COMPARISON_FIGURES,
@@ -441,6 +441,15 @@ def _write(rep: Reproduction, folder: OutputFolder,
 
     say(f"[{len(STAGES) + 1}/{total}] animation ...")
     t0 = time.perf_counter()
+    # The figures are drawn on worker processes from here on, beside the animation.
+    with FigureJob(rep, out).start() as figures:
+        return _write_rest(rep, folder, say, total, stage_s, results, figures, t0)
+
+
+def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], None],
+                total: int, stage_s: dict[str, float], results: dict, figures: FigureJob,
+                t0: float) -> dict:
+    out = folder.path
     fuzzy = rep.controllers.runs["fuzzy-pi"]
     info = export_html(rep.robot, fuzzy.t, fuzzy.pose_actual, fuzzy.forces_actual,
                        fuzzy.forces_theory, fps=15.0 if rep.quick else 30.0,
@@ -457,7 +466,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
     rep.identification.models.save(out / "ts_models.npz")
     for c, run in rep.controllers.runs.items():
         run.save(out / f"{c}.npz")
-    render_figures(rep, out)  # every figure at once, on worker processes
+    figures.wait()
     sections = _sections(rep, out)
     sections.append(("5. Animation", f"Meshcat standalone animation of the fuzzy-PI run: "
                      f"[animation.html](animation.html) ({info.size_bytes / 1e6:.2f} MB, "
@@ -495,8 +504,10 @@ def _write(rep: Reproduction, folder: OutputFolder,
     stage_s["report"] = time.perf_counter() - t0
     stage_rows = "\n".join(f"| {k} | {v:.1f} |" for k, v in stage_s.items())
     parts.append("## Wall time per stage\n\n"
-                 + _table("stages", "Wall time of each stage of this run (the report stage up "
-                          "to writing this table; results.json has its whole time).",
+                 + _table("stages", "Wall time of each stage of this run, one after the other "
+                          "(the figures are drawn on worker processes from the start of the "
+                          "animation stage, beside it; the report stage up to writing this "
+                          "table, results.json has its whole time).",
                           f"| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
                           f"| all stages | {sum(stage_s.values()):.1f} |") + "\n")
     parts.append("## Paper values used for comparison\n\nTable 1: E_T "

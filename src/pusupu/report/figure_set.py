@@ -73,8 +73,61 @@ def drawn(out: Path, files: tuple[str, ...]) -> list[Path]:
     return [out / f for f in files]
 
 
+class FigureJob:
+    """Figures being drawn on worker processes while this one does something else.
+
+    :meth:`start` forks the workers (each inherits the reproduction as it is then) and
+    returns at once; :meth:`wait` collects the files (re-raising a worker's error); leaving a
+    ``with`` block stops the workers. Without ``fork``, or with one process, :meth:`start`
+    draws every figure before it returns.
+    """
+
+    def __init__(self, rep: Reproduction, out: Path):
+        self.rep, self.out = rep, out
+        self._pool: ProcessPoolExecutor | None = None
+        self._futures: dict[str, Any] = {}
+        self._done: dict[str, list[Path]] = {}
+
+    def start(self) -> FigureJob:
+        """Start drawing (or draw, in this process: see the class)."""
+        global _JOB
+        n = RENDER_PROCESSES if RENDER_PROCESSES is not None else (os.cpu_count() or 1)
+        n = min(n, len(GROUPS))
+        _JOB = (self.rep, self.out)
+        try:
+            if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+                self._done = {g: _draw(g) for g in GROUPS}
+                return self
+            self._pool = ProcessPoolExecutor(max_workers=n,
+                                             mp_context=multiprocessing.get_context("fork"))
+            # The workers fork inside these submits: they inherit _JOB.
+            self._futures = {g: self._pool.submit(_draw, g) for g in GROUPS}
+        finally:
+            _JOB = None
+        return self
+
+    def __enter__(self) -> FigureJob:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Stop the workers: those not started are cancelled, running ones finish."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def wait(self) -> dict[str, list[Path]]:
+        """The files of each group (:data:`GROUPS`), once all are written."""
+        if self._pool is not None:
+            try:
+                self._done = {g: f.result() for g, f in self._futures.items()}
+            finally:
+                self._pool.shutdown(cancel_futures=True)
+                self._pool = None
+        return self._done
+
+
 def render_figures(rep: Reproduction, out: Path) -> dict[str, list[Path]]:
-    """Draw every figure of the report into ``out``.
+    """Draw every figure of the report into ``out`` (:class:`FigureJob`, waited for).
 
     Args:
         rep: The reproduction.
@@ -83,16 +136,4 @@ def render_figures(rep: Reproduction, out: Path) -> dict[str, list[Path]]:
     Returns:
         The files of each group (:data:`GROUPS`), as its figure function returns them.
     """
-    global _JOB
-    n = RENDER_PROCESSES if RENDER_PROCESSES is not None else (os.cpu_count() or 1)
-    n = min(n, len(GROUPS))
-    _JOB = (rep, out)
-    try:
-        if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-            return {g: _draw(g) for g in GROUPS}
-        with ProcessPoolExecutor(max_workers=n,
-                                 mp_context=multiprocessing.get_context("fork")) as pool:
-            futures = {g: pool.submit(_draw, g) for g in GROUPS}
-            return {g: f.result() for g, f in futures.items()}
-    finally:
-        _JOB = None
+    return FigureJob(rep, out).start().wait()
