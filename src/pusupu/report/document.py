@@ -25,6 +25,7 @@ from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import SmithStudy, passes_through_delay, robustness_table
 from ..visualization import export_html
 from .calibration_section import calibration_section, read_calibration
+from .figure_set import FigureJob, drawn
 from .figures import (
     CLAIM_FIGURES,
     COMPARISON_FIGURES,
@@ -36,13 +37,6 @@ from .figures import (
     WORKSPACE_FIGURES,
     alt_text,
     caption,
-    claim_figures,
-    comparison_figures,
-    identification_figures,
-    redundancy_figures,
-    smith_figures,
-    trajectory_figures,
-    workspace_figures,
 )
 from .render import doc_pages, heading_slug, link_docs, report_html, write_docs
 
@@ -128,9 +122,9 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
     smith = rep.smith
     rb = ident.models.rule_base
     ms = cmp.metrics
-    fig_id = identification_figures(ident, out)
-    fig_cmp = comparison_figures(cmp, out)
-    fig_smith = smith_figures(smith, out)
+    fig_id = drawn(out, IDENTIFICATION_FIGURES)
+    fig_cmp = drawn(out, COMPARISON_FIGURES)
+    fig_smith = drawn(out, SMITH_FIGURES)
     hold, zero = smith.scenarios["hold"], smith.scenarios["zero"]
     check = smith.model_check
     mj = rep.mujoco
@@ -157,7 +151,7 @@ def _sections(rep: Reproduction, out: Path) -> list[tuple[str, str]]:
          + _table("dynamics", "Kane's method against the Pinocchio closed-loop reference: "
                   "force range, largest relative difference and closure residual per set of "
                   "states.", dyn.table()) + "\n\n" + mujoco_text
-         + "\n\n" + _images(trajectory_figures(ident, out))),
+         + "\n\n" + _images(drawn(out, TRAJECTORY_FIGURES))),
         ("2. T–S fuzzy identification (paper Fig. 9)",
          f"T–S model per branch (grid partition {tuple(rb.partitions)}, product t-norm, RLS "
          f"with alpha = 1e4, {ident.prior} prior), {rb.n_rules} rules stored, fitted in "
@@ -290,7 +284,7 @@ def _workspace_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"force maps). Definitions and the design sweep: docs/workspace.md.\n\n"
             + _table("workspace", "Our layout's workspace beside the paper's literal layout "
                      "(under our limits, and relaxed).", ws.table())
-            + "\n\n" + _images(workspace_figures(ws, out)))
+            + "\n\n" + _images(drawn(out, WORKSPACE_FIGURES)))
 
 
 def _fit_sentence(label: str, E: tuple[float, ...] | list[float]) -> str:
@@ -331,7 +325,7 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"{n_ok} completed) in {claim.wall_s:.1f} s. The full map is "
             "`pusupu sweep examples/claim_map.toml` (docs/results.md). Computed from the "
             "points:\n\n" + "\n".join(f"* {c}" for c in claim.conclusion()) + "\n\n"
-            + _images(claim_figures(claim, out)) + "\n\n"
+            + _images(drawn(out, CLAIM_FIGURES)) + "\n\n"
             + _table("claim_points", "Every point of the claim map's slice: its settings, "
                      "the branches fuzzy-PI wins, mean E_T and E_P.", claim.table()))
 
@@ -362,7 +356,7 @@ def _redundancy_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             "all-position control; the paper's hybrid schemes, branch 6 force-controlled, "
             "keep it at their force loop's error. The full grid (more sizes and seeds, "
             "compliant screws): `pusupu redundancy`; discussion in docs/redundancy.md.\n\n"
-            + _images(redundancy_figures(red, out)) + "\n\n"
+            + _images(drawn(out, REDUNDANCY_FIGURES)) + "\n\n"
             + _table("redundancy", "Internal force n^T F (peak, held at the end, RMS) and peak "
                      "current per controller against the assembly-error size, with the peak's "
                      "linear fit.", red.table()))
@@ -580,6 +574,15 @@ def _write(rep: Reproduction, folder: OutputFolder,
 
     say(f"[{len(STAGES) + 1}/{total}] animation ...")
     t0 = time.perf_counter()
+    # The figures are drawn on worker processes from here on, beside the animation.
+    with FigureJob(rep, out).start() as figures:
+        return _write_rest(rep, folder, say, total, stage_s, results, figures, t0)
+
+
+def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], None],
+                total: int, stage_s: dict[str, float], results: dict, figures: FigureJob,
+                t0: float) -> dict:
+    out = folder.path
     fuzzy = rep.controllers.runs["fuzzy-pi"]
     info = export_html(rep.robot, fuzzy.t, fuzzy.pose_actual, fuzzy.forces_actual,
                        fuzzy.forces_theory, fps=15.0 if rep.quick else 30.0,
@@ -596,6 +599,7 @@ def _write(rep: Reproduction, folder: OutputFolder,
     rep.identification.models.save(out / "ts_models.npz")
     for c, run in rep.controllers.runs.items():
         run.save(out / f"{c}.npz")
+    figures.wait()
     sections = _sections(rep, out)
     sections.append(("5. Animation", f"Meshcat standalone animation of the fuzzy-PI run: "
                      f"[animation.html](animation.html) ({info.size_bytes / 1e6:.2f} MB, "
@@ -635,8 +639,10 @@ def _write(rep: Reproduction, folder: OutputFolder,
     stage_s["report"] = time.perf_counter() - t0
     stage_rows = "\n".join(f"| {k} | {v:.1f} |" for k, v in stage_s.items())
     parts.append("## Wall time per stage\n\n"
-                 + _table("stages", "Wall time of each stage of this run (the report stage up "
-                          "to writing this table; results.json has its whole time).",
+                 + _table("stages", "Wall time of each stage of this run, one after the other "
+                          "(the figures are drawn on worker processes from the start of the "
+                          "animation stage, beside it; the report stage up to writing this "
+                          "table, results.json has its whole time).",
                           f"| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
                           f"| all stages | {sum(stage_s.values()):.1f} |") + "\n")
     parts.append("## Paper values used for comparison\n\nTable 1: E_T "
