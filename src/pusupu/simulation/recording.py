@@ -21,7 +21,8 @@ class Divergence(Exception):  # noqa: N818 - an engine-internal signal, not a us
             ``"exception"``.
         value: The offending value ([N], [A], [m]; NaN for the others).
         branch: 0-based branch of a force or current, else -1.
-        detail: For ``"exception"``: the exception's type and message.
+        detail: For ``"exception"``: the exception's type and message; for ``"state"``: the
+            plant's reason when it gives one (``MinimalPlant.failure``), else ``""``.
     """
 
     def __init__(self, time: float, kind: str, value: float, branch: int, detail: str = ""):

@@ -84,7 +84,8 @@ def describe(sc: Scenario, div: Divergence) -> tuple[str, str]:
     """The message and quantity name of a divergence (the same for every engine)."""
     t = div.time
     if div.kind == "state":
-        return f"non-finite state at t = {t:.4f} s", "state"
+        why = f" ({div.detail})" if div.detail else ""
+        return f"non-finite state at t = {t:.4f} s{why}", "state"
     if div.kind == "force":
         i = div.branch + 1
         return (f"slider force of branch {i} reached {div.value:.4g} N (bound "

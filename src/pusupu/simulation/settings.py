@@ -117,8 +117,10 @@ class SimulationSettings:
         tool_mass: A point mass carried at the platform origin O_B [kg] (plant only: its
             weight and its inertia; 0 for none).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
-            both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
-            needs the ``mujoco`` extra). Controllers, theory and models are the same.
+            both engines), ``"minimal"`` (the pose and its rates, Kane's terms, no closures to
+            solve; the Python engine only) or ``"mujoco"`` (MuJoCo's soft closures; the Python
+            engine only, needs the ``mujoco`` extra). Controllers, theory and models are the
+            same.
     """
 
     controller: str = _declared("controller")

@@ -170,8 +170,8 @@ class ClosedLoop:
         t1 = k1 * sc.dt
         forces, currents = self._forces, self._currents
         fmax = float(np.abs(forces).max())
-        if not np.isfinite(fmax):
-            raise Divergence(t1, "state", np.nan, -1)
+        if not np.isfinite(fmax):  # with the plant's own reason when it has one
+            raise Divergence(t1, "state", np.nan, -1, getattr(pl, "failure", ""))
         if fmax > sc.max_force_n:
             raise Divergence(t1, "force", fmax, int(np.argmax(np.abs(forces))))
         imax = float(np.abs(currents).max())
@@ -179,7 +179,7 @@ class ClosedLoop:
             raise Divergence(t1, "current", imax, int(np.argmax(np.abs(currents))))
         if k1 % sc.record_every == 0:
             if not pl.finite():
-                raise Divergence(t1, "state", np.nan, -1)
+                raise Divergence(t1, "state", np.nan, -1, getattr(pl, "failure", ""))
             gap = pl.closure_gap()
             if gap > sc.max_closure_m:
                 raise Divergence(t1, "closure_residual", gap, -1)

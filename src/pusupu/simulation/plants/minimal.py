@@ -1,0 +1,247 @@
+r"""The plant in minimal coordinates: the platform pose and its rates, no constraint solver.
+
+The mechanism has five degrees of freedom. With the pose :math:`x = (x, y, z, \alpha, \beta)`
+as coordinates, the closures hold by construction: the sliders follow from the closed-form
+inverse kinematics of the plant's own geometry (assembly errors included),
+:math:`s = \mathrm{IK}(x)`, :math:`\dot s = J_s(x)\,\dot x`,
+:math:`\ddot s = J_s \ddot x + \dot J_s \dot x`. Kane's equations (paper Eq. (31), here
+:class:`~pusupu.dynamics.KaneModel` of the plant's robot) give the rest: their right-hand side
+:math:`F'(x, \dot x, \ddot x)` is affine in :math:`\ddot x`, so
+
+.. math:: M(x) = [F'(e_k) - F'(0)]_k, \qquad b(x, \dot x) = F'(x, \dot x, 0),
+
+and :math:`J_s^T u = M \ddot x + b` for slider forces u. The slider armature :math:`a_i`
+(reflected rotor inertia, the servos' implicit :math:`dt\,G_i` and, with friction, the slope
+:math:`dt\,s_i(v)`), which the Pinocchio plant puts on the slider joints, enters as
+:math:`J_s^T \mathrm{diag}(a) J_s` in M and :math:`J_s^T \mathrm{diag}(a) \dot J_s \dot x` in b;
+a tool mass m at O_B as :math:`m I_3` on the position block of M and its weight in b. One step
+solves
+
+.. math:: \bigl(M + J_s^T A J_s + m E\bigr)\ddot x
+   = J_s^T\bigl(f_0 - G \dot s + F_f(\dot s) - A \dot J_s \dot x\bigr) + J_P^T w - b - m\,g_E
+
+and advances by semi-implicit Euler, :math:`\dot x^+ = \dot x + dt\,\ddot x`,
+:math:`x^+ = x + dt\,\dot x^+`: the same linearly implicit discrete problem as
+:class:`~pusupu.simulation.plants.PinocchioPlant` (``docs/simulation.md`` measures how the two
+converge to each other with dt). The compliant transmission is not the plant's: the loop's
+springs (:class:`~pusupu.actuators.Transmission`) hand the plant slider forces
+:math:`f_0 - G_s v^+` as for a rigid drive.
+
+Failure: a pose whose inverse kinematics has no real solution (a leg out of reach, the
+platform above the fixed frame) or a mass matrix that is not positive definite leaves the
+state NaN, so the loop stops with its ``"state"`` divergence and keeps the samples so far;
+:attr:`MinimalPlant.failure` says which.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...description.kinematics import middle_pose
+from ...dynamics.kane import KaneModel
+from ..scenario import PlantSpec
+
+#: Accelerations of the six Kane evaluations of one step: zero, then each unit task
+#: acceleration (the columns of M) [m/s^2, rad/s^2].
+_UNIT_ACCELERATIONS = np.vstack([np.zeros(5), np.eye(5)])
+
+
+def _fmt(x: np.ndarray) -> str:
+    """A pose on one line, for a failure message."""
+    return "(" + ", ".join(f"{v:.6g}" for v in x) + ")"
+
+
+class MinimalPlant:
+    r"""The scenario's mechanism in minimal coordinates: :class:`~pusupu.simulation.plants.Plant`.
+
+    Args:
+        spec: The scenario's plant: its robot (geometry and inertias), initial state, slider
+            indices, armature, friction and tool mass.
+        damping: The servos' implicit slider damping G of shape (6,) [N s/m].
+        dt: Control period [s].
+        kane: Kane engine of the dynamics terms: ``"core"`` (the compiled transcription, two
+            calls per step) or ``"numpy"`` (the reference twin, ~20x slower); they agree to
+            round-off (``tests/test_kane_core.py``, ``tests/test_minimal_plant.py``).
+
+    Attributes:
+        spec: The plant description.
+        x: Platform pose (5,) [m, rad] of the current state.
+        xd: Task rates (5,) [m/s, rad/s].
+        failure: Why the state became NaN (``""`` while it is valid).
+    """
+
+    name = "minimal"
+
+    def __init__(self, spec: PlantSpec, damping: np.ndarray, dt: float, kane: str = "core"):
+        self.spec = spec
+        pm = spec.model
+        self._kane = KaneModel(pm.robot, engine=kane)
+        self._core = self._kane._core  # the compiled terms, or None for the numpy twin
+        self._dt = dt
+        self._damping = np.asarray(damping, dtype=float)
+        self._sv = spec.slider_v
+        assert spec.armature is not None
+        self._base = spec.armature[self._sv].copy()  # rotor + dt G [kg]
+        self._rotor = spec.rotor_inertia
+        self._friction = spec.friction
+        self._tool = float(spec.tool_mass)
+        self._gravity = pm.robot.params.inertia.gravity
+        # The initial pose: the middle branch's joints of q0 (the pose the scenario built q0
+        # from, to round-off); the rates from the sliders' (J_s has full column rank).
+        self._x0 = middle_pose(spec.q0[spec.middle_q])
+        self._v0_sliders = spec.v0[self._sv].copy()
+        self._pose_batch = np.empty((6, 5))
+        self._vel_batch = np.empty((6, 5))
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    def reset(self) -> None:
+        """Back to the scenario's initial state (at rest for every built scenario)."""
+        self.failure = ""
+        self.x = self._x0.copy()
+        self.xd = np.zeros(5)
+        self._evaluate()
+        if np.any(self._v0_sliders != 0.0):
+            self.xd = np.linalg.lstsq(self._J, self._v0_sliders, rcond=None)[0]
+            self._evaluate()
+
+    def _evaluate(self) -> None:
+        """Kinematics and Kane terms at (x, xd): sliders, J_s, Jdot_s xd, M and b."""
+        if not self.x[2] < 0.0:  # the inverse kinematics needs the platform below O_A
+            self._fail(f"pose {_fmt(self.x)}: the platform must hang below the fixed frame")
+            return
+        pose, vel = self._pose_batch, self._vel_batch
+        pose[:] = self.x
+        vel[:] = self.xd
+        if self._core is not None:
+            G, rhs = self._core.inverse_dynamics(pose, vel, _UNIT_ACCELERATIONS)[:2]
+            s, sd, sdd = self._core.slider_motion(pose[:1], vel[:1], _UNIT_ACCELERATIONS[:1])
+            self._s, self._sd, self._jd = s[0], sd[0], sdd[0]
+        else:
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                G, rhs, mot = self._kane.generalized_forces(pose, vel, _UNIT_ACCELERATIONS,
+                                                            check=False)
+            self._W = mot.W[0]                  # (3, 5) angular velocity per task rate
+            self._s, self._sd = mot.sliders[0], mot.sliders_dot[0]
+            self._jd = mot.sliders_ddot[0]      # Jdot_s xd (6,) [m/s^2]
+        b = rhs[0]
+        M = (rhs[1:] - b).T
+        self._M = 0.5 * (M + M.T)  # symmetric to round-off; exactly so for the Cholesky
+        self._b = b
+        self._J = G[0].T                        # (6, 5) slider rates per task rate
+        if not (np.isfinite(self._M).all() and np.isfinite(b).all()
+                and np.isfinite(self._s).all() and np.isfinite(self._sd).all()):
+            self._fail(f"pose {_fmt(self.x)}: the inverse kinematics has no real solution (a leg "
+                       f"out of reach or singular)")
+
+    def _wrench_forces(self, wrench: np.ndarray) -> np.ndarray:
+        """Generalised forces J_P^T w (5,) of a platform wrench (6,) [N, N m] at the state."""
+        if self._core is None:  # the force at O_B works on x, y, z; the moment through W
+            out = self._W.T @ wrench[3:]
+            out[:3] += wrench[:3]
+            return out
+        # Kane's F' with the wrench is F' without it minus J_P^T w.
+        rhs = self._core.inverse_dynamics(self._pose_batch[:1], self._vel_batch[:1],
+                                          _UNIT_ACCELERATIONS[:1], wrench[None, :3].copy(),
+                                          wrench[None, 3:].copy())[1]
+        return self._b - rhs[0]
+
+    def _fail(self, why: str) -> None:
+        self.failure = why
+        nan = np.full(6, np.nan)
+        self.x = np.full(5, np.nan)
+        self.xd = np.full(5, np.nan)
+        self._s, self._sd = nan, nan.copy()
+
+    def sliders(self) -> np.ndarray:
+        """Slider positions (6,) [m]: the inverse kinematics of the pose."""
+        return self._s.copy()
+
+    def slider_velocities(self) -> np.ndarray:
+        """Slider velocities J_s(x) xd (6,) [m/s]."""
+        return self._sd.copy()
+
+    def pose(self) -> np.ndarray:
+        """Platform pose (5,) [m, rad] as the middle branch's encoders read it: :attr:`x`.
+
+        :class:`~pusupu.simulation.plants.PinocchioPlant` reads the middle branch's joints with
+        :func:`~pusupu.description.kinematics.middle_pose`, the branch's exact forward
+        kinematics. The middle branch has no assembly errors of its own (its base is O_A and
+        its geometry nominal in every plant, :mod:`pusupu.description.assembly` errs the legs
+        only), so that reading of the pose's joints is the pose itself, to round-off
+        (``tests/test_minimal_plant.py``).
+        """
+        return self.x.copy()
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, armature: np.ndarray | None = None) -> np.ndarray:
+        """The task-space mass matrix (5, 5) at the current pose [kg, kg m, kg m^2].
+
+        Args:
+            armature: Slider armature (6,) [kg] added as J_s^T diag(a) J_s; ``None``: the
+                physical one (the reflected rotor inertia), without the servos' dt G.
+        """
+        a = np.full(6, self._rotor) if armature is None else np.asarray(armature, float)
+        M = self._M + self._J.T @ (a[:, None] * self._J)
+        M[:3, :3] += self._tool * np.eye(3)
+        return M
+
+    def bias(self, armature: np.ndarray | None = None) -> np.ndarray:
+        r"""Coriolis, centrifugal and gravity forces (5,) at the current state [N, N m].
+
+        Kane's :math:`F'` at zero task acceleration, plus :math:`J_s^T \mathrm{diag}(a)
+        \dot J_s \dot x` of the slider armature and the tool's weight: the task-space
+        equation reads ``mass_matrix(a) xdd + bias(a) = J_s^T u + J_P^T w``.
+
+        Args:
+            armature: Slider armature (6,) [kg]; ``None``: the reflected rotor inertia.
+        """
+        a = np.full(6, self._rotor) if armature is None else np.asarray(armature, float)
+        h = self._b + self._J.T @ (a * self._jd)
+        h[2] += self._tool * self._gravity
+        return h
+
+    def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
+             wrench: np.ndarray | None = None) -> None:
+        """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature).
+
+        Args:
+            f0: Slider forces at zero new velocity (6,) [N].
+            damping: This step's G (6,) [N s/m] when a drive saturated, else ``None`` (the
+                G the plant was built with).
+            wrench: Platform wrench (6,) [N, N m] at O_B in frame A, or ``None``.
+        """
+        if self.failure:
+            return
+        dt, sd = self._dt, self._sd
+        gain = self._damping if damping is None else damping
+        arm = self._base if damping is None else self._rotor + dt * damping
+        force = f0 - gain * sd
+        if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
+            ff, slope = self._friction.force_and_slope(sd)
+            force = force + ff
+            arm = arm + dt * slope
+        rhs = self._J.T @ force - self.bias(arm)
+        if wrench is not None:
+            rhs += self._wrench_forces(wrench)
+        try:
+            c = np.linalg.cholesky(self.mass_matrix(arm))
+        except np.linalg.LinAlgError:
+            self._fail(f"pose {_fmt(self.x)}: the mass matrix is not positive definite")
+            return
+        xdd = np.linalg.solve(c.T, np.linalg.solve(c, rhs))
+        self.xd = self.xd + dt * xdd
+        self.x = self.x + dt * self.xd
+        self._evaluate()
+
+    def closure_gap(self) -> float:
+        """0 [m]: in minimal coordinates the six loops are closed by construction."""
+        return 0.0
+
+    def finite(self) -> bool:
+        """Whether the state is finite (false after an inverse-kinematics or mass failure)."""
+        return not self.failure and bool(np.isfinite(self.x).all()
+                                         and np.isfinite(self.xd).all())
+
+    def close(self) -> None:
+        """Nothing to undo: the plant writes no shared object."""
