@@ -19,7 +19,12 @@ engines' own arithmetic. Why the tolerances hold (docs/core.md):
   stays at 0.02 N, so the forces' round-off (~3e-10 N) is 1.4e-8 of its own largest value. It
   is compared at REL_TOL of the forces' scale (``FORCE_SCALED``); with an assembly error
   (lambda ~1.3 kN) it meets REL_TOL of its own (measured 2.3e-13);
-* drive saturation is counted exactly: the steps on a limit and the first time per drive.
+* drive saturation is counted exactly: the steps on a limit and the first time per drive;
+* on the minimal-coordinate plant (``plant="minimal"``, issue 28) both engines step on the same
+  compiled Kane terms, but numpy's BLAS/LAPACK form J^T A J and solve the 5x5 system where the
+  C++ loops, and the Python plant reports the pose x where the C++ engine reads it back from
+  the middle branch's joints (middle_pose, 1 ulp): the same few-ulp-per-step differences, held
+  by the same stable loop, so the same ``REL_TOL``.
 """
 
 from __future__ import annotations
@@ -168,6 +173,26 @@ def test_engines_agree(robot, case):
         assert a.saturated_steps.sum() > 0 and np.isfinite(a.first_saturation).any()
     if CASES[case]["controller"] == "position":
         assert np.all(a.command6 == 0.0)
+
+
+#: The minimal-coordinate plant's cases: each path of its step (wrench, tool mass, friction's
+#: slope, a saturated step's G, the transmission's slider gain) and the delay with Smith.
+MINIMAL_CASES = ("fuzzy-pi", "force-pi", "smith, delay and gain mismatch", "slider friction",
+                 "saturation, position", "saturation, compliance, friction",
+                 "compliance, internal-force, assembly error", "wrench, fuzzy-pi, friction",
+                 "tool mass, wrench, internal-force")
+
+
+@pytest.mark.parametrize("case", MINIMAL_CASES)
+def test_engines_agree_on_the_minimal_plant(robot, case):
+    """The compiled minimal plant runs as the Python one (REL_TOL, see the module doc)."""
+    plant = PLANT_ROBOTS[case](robot) if case in PLANT_ROBOTS else None
+    a, _ = _both(robot, SimulationSettings(duration=0.6, plant="minimal", **CASES[case]),
+                 plant_robot=plant)
+    assert a.divergence is None and a.t.size == 121
+    assert np.all(a.closure == 0.0)
+    if case in PLANT_ROBOTS:
+        assert a.saturated_steps.sum() > 0
 
 
 def test_engines_agree_with_a_plant_model_mismatch(robot):

@@ -77,7 +77,7 @@ def test_pose_reading_is_the_pinocchio_plants(robot):
 
 
 def test_minimal_plant_is_a_plant(robot):
-    """make_plant builds it; it starts where the Pinocchio plant does; engine core refuses it."""
+    """make_plant builds it; it starts where the Pinocchio plant does; both engines run it."""
     sc = _spec(robot, assembly_error=ERROR)
     plant, ref = make_plant(sc, "minimal"), make_plant(sc)
     assert isinstance(plant, MinimalPlant) and isinstance(plant, Plant)
@@ -89,9 +89,8 @@ def test_minimal_plant_is_a_plant(robot):
     with pytest.raises(InputError, match="takes no plant settings"):
         make_plant(sc, "minimal", settings=object())
     s = SimulationSettings(plant="minimal")
-    assert resolve_engine(None, s) == "python"
-    with pytest.raises(InputError, match="does not run the 'minimal' plant"):
-        resolve_engine("core", s)
+    assert resolve_engine(None, s) == "core"  # the compiled engine has it too
+    assert resolve_engine("python", s) == "python"
 
 
 def test_compiled_and_numpy_terms_agree(robot):
@@ -204,16 +203,25 @@ def test_power_balance_first_order(robot):
 
 
 def test_workspace_exit_stops_with_the_state_divergence(robot):
-    """A leg leaving its reach mid-run stops the loop with "state", why, and the samples kept."""
+    """A leg leaving its reach mid-run stops both engines with "state", the samples kept.
+
+    The Python plant also says why; both stop at the same step.
+    """
     s = SimulationSettings(controller="force-pi", duration=0.5, plant="minimal",
                            wrench=(2.0e5, 0.0, 0.0, 0.0, 0.0, 0.0), saturation=True,
                            max_force_n=1e12, max_current_a=1e12)
-    with pytest.raises(DivergenceError, match="non-finite state .*no real solution") as exc:
-        simulate(robot, s)
-    assert exc.value.quantity == "state"
-    res = exc.value.partial
-    assert not res.completed and 0.0 < res.t[-1] < 0.5
-    assert np.isfinite(res.sliders).all()
+    stops = {}
+    for engine in ("python", "core"):
+        with pytest.raises(DivergenceError, match="non-finite state") as exc:
+            simulate(robot, s, engine=engine)
+        assert exc.value.quantity == "state"
+        res = exc.value.partial
+        assert not res.completed and 0.0 < res.t[-1] < 0.5
+        assert np.isfinite(res.sliders).all()
+        stops[engine] = (str(exc.value), res.t.size)
+    assert "no real solution" in stops["python"][0]
+    assert stops["python"][1] == stops["core"][1]
+    assert stops["core"][0] in stops["python"][0]  # the same time, without the reason
 
 
 def test_failure_is_named(robot):

@@ -226,8 +226,7 @@ nb::dict run_closed_loop(nb::handle sc) {
           for (int i = 0; i < 6; ++i)
             plant->set_armature(int(sv[i]), damping ? rotor + dt * damping[i] : base_armature[i]);
         // PinocchioModel.advance: a = constraintDynamics(q, v, tau); v += dt a; q += dt v.
-        v += dt * plant->accelerations(q, v, tau);
-        q += dt * v;
+        plant->advance(q, v, tau, dt);
         for (int i = 0; i < 6; ++i) vs_new[i] = v[sv[i]];
         if (!tr) {
           act.commit(vs_new, F_em, currents);

@@ -16,10 +16,16 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
+
+#include "input.hpp"
+#include "plant.hpp"
 
 namespace nb = nanobind;
 
@@ -119,6 +125,22 @@ class Kane {
       }
     }
     return nb::make_tuple(G_a, rhs_a, u_a, n_a, valid);
+  }
+
+  /// One sample of inverse_dynamics without its min-norm solution and workspace test: G (5, 6)
+  /// and rhs (5,), with the sample's sliders, rates and accelerations (slider_motion's) when
+  /// `s` is not null. F, M: the platform wrench (3,) each, or null.
+  void terms(const double *pose, const double *vel, const double *acc, const double *F,
+             const double *M, double *G, double *rhs, double *s, double *sd,
+             double *sdd) const {
+    Motion m;
+    motion(pose, vel, acc, m);
+    dynamics(m, pose, vel, acc, F, M, G, rhs, nullptr, nullptr);
+    if (s) {
+      std::copy_n(m.s, 6, s);
+      std::copy_n(m.sd, 6, sd);
+      std::copy_n(m.sdd, 6, sdd);
+    }
   }
 
   /// Slider positions [m], rates [m/s] and accelerations [m/s^2], (N, 6) each (the
@@ -269,7 +291,8 @@ class Kane {
     m.th24dd = th2dd + th4dd;
   }
 
-  /// KaneModel.generalized_forces and base.min_norm_solution for one sample.
+  /// KaneModel.generalized_forces and base.min_norm_solution for one sample (the latter
+  /// skipped when u is null).
   void dynamics(const Motion &m, const double *pose, const double *vel, const double *acc,
                 const double *F, const double *M, double *G, double *rhs, double *u,
                 double *nvec) const {
@@ -368,6 +391,7 @@ class Kane {
       for (int i = 0; i < 6; ++i) G[6 * j + i] = m.J[i][j];
     }
 
+    if (!u) return;  // terms(): G and rhs only
     // ---- base.min_norm_solution: u* = G^T (G G^T)^-1 rhs, n from the sign reference
     static const double e_ref[6] = {-1.0, 1.0, -1.0, 1.0, -1.0, 1.0};
     double GGt[5][5], Lc[5][5], b[5][2], yv[5][2], xv[5][2];
@@ -436,7 +460,187 @@ class Kane {
   }
 };
 
+/// The plant of kind "minimal": pusupu.simulation.plants.MinimalPlant (kane="core"), its
+/// operations in the same order on the same Kane terms. The state is the pose x and its rates;
+/// the engine's tree vectors carry what the loop reads: the sliders at the slider indices and
+/// the middle branch's joints (its closed-form inverse kinematics) at theirs. The slider
+/// forces arrive in tau at the slider indices, a wrench's J_P^T w at the middle branch's v
+/// indices (platform_wrench_torques writes both).
+class MinimalPlant final : public pusupu::Plant {
+ public:
+  explicit MinimalPlant(nb::handle plant)
+      : kane_obj_(pusupu::object(plant, "kane")), kane_(nb::cast<const Kane *>(kane_obj_)) {
+    const auto sq = pusupu::array<int64_t>(plant, "slider_q", 6),
+               sv = pusupu::array<int64_t>(plant, "slider_v", 6),
+               mq = pusupu::array<int64_t>(plant, "middle_q", 5),
+               mv = pusupu::array<int64_t>(plant, "middle_v", 5);
+    std::copy_n(sq.data(), 6, sq_), std::copy_n(sv.data(), 6, sv_);
+    std::copy_n(mq.data(), 5, mq_), std::copy_n(mv.data(), 5, mv_);
+    const auto arm = pusupu::array<double>(plant, "armature");
+    nv_ = int(arm.size());
+    arm_.assign(arm.data(), arm.data() + nv_);
+    for (int i = 0; i < 6; ++i)
+      if (sq_[i] < 0 || sq_[i] >= nv_ || sv_[i] < 0 || sv_[i] >= nv_)
+        throw std::invalid_argument("MinimalPlant: slider index out of the tree");
+    for (int i = 0; i < 5; ++i)
+      if (mq_[i] < 0 || mq_[i] >= nv_ || mv_[i] < 0 || mv_[i] >= nv_)
+        throw std::invalid_argument("MinimalPlant: middle-branch index out of the tree");
+    tool_ = pusupu::scalar<double>(plant, "tool_mass");
+    gravity_ = pusupu::scalar<double>(plant, "gravity");
+    std::copy_n(pusupu::array<double>(plant, "pose0", 5).data(), 5, x_);
+    std::fill_n(xd_, 5, 0.0);  // every built scenario starts at rest (core_scenario checks)
+    zero_ = Eigen::VectorXd::Zero(nv_);
+    evaluate();
+  }
+
+  int nq() const override { return nv_; }
+  int nv() const override { return nv_; }
+  /// Nothing to solve: the state's terms are evaluated when it is reached.
+  const Eigen::VectorXd &accelerations(const Eigen::VectorXd &, const Eigen::VectorXd &,
+                                       const Eigen::VectorXd &) override {
+    return zero_;
+  }
+  double closure_gap() const override { return 0.0; }  // closed by construction
+  void set_armature(int i, double value) override { arm_[size_t(i)] = value; }
+
+  /// MinimalPlant._wrench_forces: J_P^T w = F'(x, x', 0) - F'(x, x', 0; w), at the middle
+  /// branch's v indices; the slider entries zero (the engine adds the slider forces).
+  void platform_wrench_torques(const Eigen::VectorXd &, const double w[6],
+                               Eigen::VectorXd &tau) override {
+    tau.setZero();
+    if (failed_) return;
+    double G[30], rhs[5];
+    kane_->terms(x_, xd_, kZero, w, w + 3, G, rhs, nullptr, nullptr, nullptr);
+    for (int j = 0; j < 5; ++j) tau[mv_[j]] = b_[j] - rhs[j];
+  }
+
+  /// MinimalPlant.step: (M + J^T A J + m E) x'' = J^T u - bias(A) + J_P^T w, by Cholesky;
+  /// x' += dt x'', x += dt x'.
+  void advance(Eigen::VectorXd &q, Eigen::VectorXd &v, const Eigen::VectorXd &tau,
+               double dt) override {
+    if (!failed_) {
+      double a[6], force[6], A[5][5], L[5][5], r[5], y[5], xdd[5];
+      for (int k = 0; k < 6; ++k) force[k] = tau[sv_[k]], a[k] = arm_[size_t(sv_[k])];
+      for (int i = 0; i < 5; ++i)  // mass_matrix(a)
+        for (int j = 0; j < 5; ++j) {
+          double t = 0.0;
+          for (int k = 0; k < 6; ++k) t += J_[k][i] * (a[k] * J_[k][j]);
+          A[i][j] = M_[i][j] + t;
+        }
+      for (int i = 0; i < 3; ++i) A[i][i] += tool_;
+      for (int j = 0; j < 5; ++j) {  // J^T force - bias(a) + J_P^T w
+        double h = 0.0, f = 0.0;
+        for (int k = 0; k < 6; ++k) h += J_[k][j] * (a[k] * jd_[k]);
+        h = b_[j] + h;
+        if (j == 2) h += tool_ * gravity_;
+        for (int k = 0; k < 6; ++k) f += J_[k][j] * force[k];
+        r[j] = (f - h) + tau[mv_[j]];
+      }
+      cholesky<5>(A, L);  // NaN on a bad pivot: the state goes NaN, the loop stops
+      for (int i = 0; i < 5; ++i) {
+        double t = r[i];
+        for (int k = 0; k < i; ++k) t -= L[i][k] * y[k];
+        y[i] = t / L[i][i];
+      }
+      for (int i = 4; i >= 0; --i) {
+        double t = y[i];
+        for (int k = i + 1; k < 5; ++k) t -= L[k][i] * xdd[k];
+        xdd[i] = t / L[i][i];
+      }
+      for (int j = 0; j < 5; ++j) xd_[j] = xd_[j] + dt * xdd[j];
+      for (int j = 0; j < 5; ++j) x_[j] = x_[j] + dt * xd_[j];
+      evaluate();
+    }
+    write(q, v);
+  }
+
+ private:
+  static constexpr double kZero[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+
+  /// MinimalPlant._evaluate: sliders, J_s, Jdot_s x', M and b at (x, x').
+  void evaluate() {
+    if (!(x_[2] < 0.0)) return fail();
+    double G[30], rhs[6][5], acc[5];
+    for (int k = 0; k < 6; ++k) {
+      for (int j = 0; j < 5; ++j) acc[j] = j == k - 1 ? 1.0 : 0.0;
+      const bool first = k == 0;
+      kane_->terms(x_, xd_, acc, nullptr, nullptr, G, rhs[k], first ? s_ : nullptr,
+                   first ? sd_ : nullptr, first ? jd_ : nullptr);
+      if (first)
+        for (int j = 0; j < 5; ++j)
+          for (int i = 0; i < 6; ++i) J_[i][j] = G[6 * j + i];
+    }
+    bool finite = true;
+    double Mk[5][5];
+    for (int i = 0; i < 5; ++i) {
+      b_[i] = rhs[0][i];
+      for (int k = 0; k < 5; ++k) Mk[i][k] = rhs[k + 1][i] - rhs[0][i];
+    }
+    for (int i = 0; i < 5; ++i) {
+      finite = finite && std::isfinite(b_[i]);
+      for (int j = 0; j < 5; ++j) {
+        M_[i][j] = 0.5 * (Mk[i][j] + Mk[j][i]);
+        finite = finite && std::isfinite(M_[i][j]);
+      }
+    }
+    for (int i = 0; i < 6; ++i) finite = finite && std::isfinite(s_[i]) && std::isfinite(sd_[i]);
+    if (!finite) fail();
+  }
+
+  void fail() {
+    failed_ = true;
+    std::fill_n(x_, 5, NAN), std::fill_n(xd_, 5, NAN), std::fill_n(s_, 6, NAN);
+    std::fill_n(sd_, 6, NAN);
+  }
+
+  /// The loop's view: sliders and their rates, the middle branch's joints (theta1, theta2,
+  /// d, theta4, theta5) of x, as kinematics.platform_motion computes them.
+  void write(Eigen::VectorXd &q, Eigen::VectorXd &v) const {
+    for (int i = 0; i < 6; ++i) q[sq_[i]] = s_[i], v[sv_[i]] = sd_[i];
+    const double x = x_[0], y = x_[1], z = x_[2], alpha = x_[3], beta = x_[4];
+    const double rho = std::sqrt(y * y + z * z), d = std::sqrt(y * y + z * z + x * x);
+    const double th1 = std::atan2(y, -z), th2 = std::atan2(-x, rho);
+    // R = Rx(alpha) Ry(beta) Rz(gamma), gamma the dependent spin (kinematics._gamma).
+    const double delta = alpha - th1, sb = std::sin(beta), cb = std::cos(beta);
+    const double gamma = -std::atan2(std::sin(delta) * sb, std::cos(delta));
+    const double ca = std::cos(alpha), sa = std::sin(alpha), cg = std::cos(gamma),
+                 sg = std::sin(gamma);
+    const double R[3][3] = {{cb * cg, -cb * sg, sb},
+                            {ca * sg + sa * sb * cg, ca * cg - sa * sb * sg, -sa * cb},
+                            {sa * sg - ca * sb * cg, sa * cg + ca * sb * sg, ca * cb}};
+    // Ry(th4) Rx(th5) = (Rx(th1) Ry(th2))^T R.
+    const double s1 = std::sin(th1), c1 = std::cos(th1), s2 = std::sin(th2), c2 = std::cos(th2);
+    const double U[3][3] = {{c2, 0.0, s2}, {s1 * s2, c1, -s1 * c2}, {-c1 * s2, s1, c1 * c2}};
+    auto Mij = [&](int i, int j) {
+      return U[0][i] * R[0][j] + U[1][i] * R[1][j] + U[2][i] * R[2][j];
+    };
+    const double th4 = std::atan2(-Mij(2, 0), Mij(0, 0));
+    const double th5 = std::atan2(-Mij(1, 2), Mij(1, 1));
+    const double joints[5] = {th1, th2, d, th4, th5};
+    for (int j = 0; j < 5; ++j) q[mq_[j]] = failed_ ? NAN : joints[j];
+  }
+
+  nb::object kane_obj_;  // keeps the Kane alive for the run
+  const Kane *kane_;
+  int nv_ = 0;
+  int64_t sq_[6], sv_[6], mq_[5], mv_[5];
+  std::vector<double> arm_;
+  double tool_ = 0.0, gravity_ = 0.0;
+  double x_[5], xd_[5], M_[5][5], b_[5], J_[6][5], jd_[6], s_[6], sd_[6];
+  bool failed_ = false;
+  Eigen::VectorXd zero_;
+};
+
 }  // namespace
+
+namespace pusupu {
+std::unique_ptr<Plant> make_minimal_plant(nb::handle plant) {  // plant.cpp's kind table
+  if (scalar<std::string>(plant, "kind") != "minimal")
+    throw std::invalid_argument("MinimalPlant: a CorePlant of kind '" +
+                                scalar<std::string>(plant, "kind") + "'");
+  return std::make_unique<MinimalPlant>(plant);
+}
+}  // namespace pusupu
 
 void bind_kane(nb::module_ &m) {
   nb::class_<Kane>(m, "Kane", "Kane's-method inverse dynamics (pusupu.dynamics.KaneModel).")

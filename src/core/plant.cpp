@@ -11,6 +11,7 @@
 namespace pusupu {
 
 std::unique_ptr<Plant> make_pinocchio_plant(nb::handle plant);  // pinocchio_plant.cpp
+std::unique_ptr<Plant> make_minimal_plant(nb::handle plant);    // kane.cpp
 
 namespace {
 
@@ -18,7 +19,7 @@ struct Kind {
   const char *name;
   std::unique_ptr<Plant> (*make)(nb::handle plant);
 };
-const Kind kinds[] = {{"pinocchio", make_pinocchio_plant}};
+const Kind kinds[] = {{"pinocchio", make_pinocchio_plant}, {"minimal", make_minimal_plant}};
 
 }  // namespace
 

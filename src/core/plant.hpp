@@ -31,6 +31,14 @@ class Plant {
   /// (PinocchioModel.platform_wrench_torques).
   virtual void platform_wrench_torques(const Eigen::VectorXd &q, const double w[6],
                                        Eigen::VectorXd &tau) = 0;
+  /// One semi-implicit Euler step of the tree state under `tau` (PinocchioModel.advance:
+  /// v += dt a(q, v, tau), q += dt v). A plant in other coordinates steps its own state and
+  /// writes the sliders (q, v at the slider indices) and the middle branch's joints back.
+  virtual void advance(Eigen::VectorXd &q, Eigen::VectorXd &v, const Eigen::VectorXd &tau,
+                       double dt) {
+    v += dt * accelerations(q, v, tau);
+    q += dt * v;
+  }
 };
 
 /// The plant of a CorePlant; std::invalid_argument (ValueError) naming an unknown kind.

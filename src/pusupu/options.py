@@ -43,8 +43,8 @@ FORCE_ENTRIES = ("feedforward", "current")
 ENGINES = ("core", "python")
 
 #: Plants of the closed loop: Pinocchio's constrained dynamics (the reference, also built into
-#: the compiled engine), the pose in minimal coordinates with Kane's terms (the Python engine)
-#: and MuJoCo's soft closures (the Python engine only; ``mujoco`` extra).
+#: the compiled engine), the pose in minimal coordinates with Kane's terms (both engines) and
+#: MuJoCo's soft closures (the Python engine only; ``mujoco`` extra).
 PLANTS = ("pinocchio", "minimal", "mujoco")
 
 #: Table formats of a sweep.

@@ -353,8 +353,8 @@ SETTINGS: dict[str, Option] = options_table(
     Option("tool_mass", float, 0.0, "kg", "point mass carried at the platform origin O_B "
            "(plant only: its weight and inertia)", minimum=0.0),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
-           "dynamics, the pose in minimal coordinates with Kane's terms (Python engine) or "
-           "MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
+           "dynamics, the pose in minimal coordinates with Kane's terms or "
+           "MuJoCo's soft closures (MuJoCo: Python engine; mujoco extra)", choices=PLANTS),
 )
 
 #: A Dask scheduler address (``pusupu sweep --scheduler``): scheme://host:port, port 1-65535.

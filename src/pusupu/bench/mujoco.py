@@ -13,7 +13,10 @@ wall time over the steps, as :mod:`pusupu.bench.simulation` reports it; here
 this run; ``sim_over_mujoco_run`` compares whole runs (building included on both sides).
 ``core_over_mujoco`` / ``core_over_mujoco_bare``: the compiled engine's own loop per step (its
 C++ clock, the same 1 s force-PI scenario) over ``mujoco_step_us`` / ``mujoco_bare_step_us``
-(the issue's goal <= 1.0; moonshot: below the bare ``mj_step``). Before
+(the issue's goal <= 1.0; moonshot: below the bare ``mj_step``).
+``minimal_over_mujoco_bare``: the compiled loop per step on the minimal-coordinate plant
+(``minimal_1s_step_us``, the same scenario, checked against the project's plant) over the bare
+``mj_step`` (issue 28's goal <= 0.5). Before
 any time counts, the MuJoCo run is checked against the project's plant (the tolerances of
 ``pusupu check --engine mujoco``). Without MuJoCo installed only ``mujoco_available = 0`` is
 reported.
@@ -108,4 +111,12 @@ def run(quick: bool = False) -> dict[str, float]:
         [core.run_timed(sc)[1] / sc.n_steps for _ in range(repeat)]))
     out["core_over_mujoco"] = out["core_1s_step_us"] / out["mujoco_step_us"]
     out["core_over_mujoco_bare"] = out["core_1s_step_us"] / out["mujoco_bare_step_us"]
+    # The same scenario on the minimal-coordinate plant, checked against the project's plant.
+    sm = build_scenario(robot, dataclasses.replace(s, plant="minimal"))
+    minimal = core.run(sm)
+    assert minimal.divergence is None
+    assert np.abs(minimal.sliders - core.run(sc).sliders).max() < tol.slider
+    out["minimal_1s_step_us"] = 1e6 * float(np.median(
+        [core.run_timed(sm)[1] / sm.n_steps for _ in range(repeat)]))
+    out["minimal_over_mujoco_bare"] = out["minimal_1s_step_us"] / out["mujoco_bare_step_us"]
     return out

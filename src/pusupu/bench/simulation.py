@@ -24,6 +24,13 @@ its time counts.
   (force-PI, over ``nominal``), and ``saturating_over_free`` (controller ``position`` on a plant
   with 1 A drives and rail 1 moved 1 mm out: drives on their limit, over the same run with
   ``saturation`` off).
+* ``minimal_step_us``: the compiled loop per 1 ms step on the minimal-coordinate plant
+  (``plant="minimal"``, force-PI, the same scenario as ``core_step_us``); ``minimal_over_core``:
+  that over the Pinocchio plant's step, the median of per-round ratios measured back to back
+  (the minimal run first checked against the reference engine and the Pinocchio plant);
+  ``minimal_vs_pinocchio_slider_m`` / ``minimal_vs_pinocchio_force_n``: the two plants' largest
+  slider / screw-force difference at dt = 0.125 ms on the agreement study's force-PI scenario
+  (:func:`pusupu.studies.plant_agreement.plant_agreement`).
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ from pusupu.report import write_report
 from pusupu.simulation import SimulationSettings, build_scenario, run_metrics, simulate
 from pusupu.simulation.core_scenario import core_plant
 from pusupu.simulation.engines import core, python
+from pusupu.studies.plant_agreement import plant_agreement
 from pusupu.studies.reproduction import reproduce
 
 from .timing import median_seconds
@@ -153,6 +161,35 @@ def _core_variants(robot, duration: float, rounds: int) -> dict[str, float]:
     return out
 
 
+#: The minimal and the Pinocchio plant's sliders at dt = 1 ms [m] (docs/simulation.md: 3.5e-7
+#: m on the agreement study's scenario, 7e-10 m on the nominal force-PI one).
+PLANT_SLIDER_TOL = 1e-6
+
+
+def _minimal(robot, duration: float, rounds: int) -> dict[str, float]:
+    """The compiled minimal plant's step over the Pinocchio plant's; their agreement."""
+    s = SimulationSettings(controller="force-pi", duration=duration)
+    pair = [build_scenario(robot, dataclasses.replace(s, plant=kind))
+            for kind in ("pinocchio", "minimal")]
+    ref, got = python.run(pair[1]), core.run(pair[1])  # a wrong run must not be timed
+    assert got.divergence is None and got.t.size == ref.t.size
+    for name in ("pose", "sliders", "forces", "currents"):
+        a, b = getattr(ref, name), getattr(got, name)
+        assert np.abs(a - b).max() <= ENGINE_TOL * np.abs(a).max(), name
+    assert np.abs(got.sliders - core.run(pair[0]).sliders).max() < PLANT_SLIDER_TOL
+    steps, ratios = [], []
+    for _ in range(rounds):  # back to back, so that both see the same machine load
+        t = [core.run_timed(sc)[1] / sc.n_steps for sc in pair]
+        steps.append(t[1])
+        ratios.append(t[1] / t[0])
+    finest = plant_agreement(robot, controllers=("force-pi",), dts=(1.25e-4,)).rows[0]
+    assert finest.completed
+    return {"minimal_step_us": 1e6 * float(np.median(steps)),
+            "minimal_over_core": float(np.median(ratios)),
+            "minimal_vs_pinocchio_slider_m": finest.slider_m,
+            "minimal_vs_pinocchio_force_n": finest.force_n}
+
+
 def run(quick: bool = False) -> dict[str, float]:
     """Time the closed-loop scenario (both controllers) and, unless quick, the reproduction."""
     robot = load_robot()
@@ -178,6 +215,7 @@ def run(quick: bool = False) -> dict[str, float]:
     out["sim_us_per_step"] = 1e6 * out["sim_wall_s"] / steps
     out.update(_core(robot, duration, 3 if quick else 7, 300 if quick else 3000))
     out.update(_core_variants(robot, duration, 5 if quick else 15))
+    out.update(_minimal(robot, duration, 5 if quick else 15))
     out["core_speedup_over_python"] = out["sim_us_per_step"] / out["core_step_us"]
     if not quick:
         with tempfile.TemporaryDirectory() as d:

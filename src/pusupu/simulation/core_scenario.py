@@ -25,19 +25,21 @@ nodes.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
-from ..dynamics import PinocchioModel
+from ..description.kinematics import middle_pose
+from ..description.robot import MIDDLE_JOINTS
+from ..dynamics import KaneModel, PinocchioModel
 from ..dynamics.pinocchio_model import PLATFORM_JOINT
 from ..errors import InputError
 from ..identification.rule_tables import RuleTables
-from .scenario import Scenario
+from .scenario import PlantSpec, Scenario
 
 #: The plant kinds the compiled core has a class for (src/core/plant.cpp).
-PLANT_KINDS = ("pinocchio",)
+PLANT_KINDS = ("pinocchio", "minimal")
 
 
 def _frozen(a: object, dtype: type = np.float64) -> np.ndarray:
@@ -56,7 +58,9 @@ _EMPTY_I = _frozen(np.zeros(0), np.int64)
 
 @dataclass(frozen=True, eq=False)
 class CorePlant:
-    """The simulated mechanism for the compiled core (src/core/pinocchio_plant.cpp).
+    """The simulated mechanism for the compiled core (src/core/pinocchio_plant.cpp, kane.cpp).
+
+    A field of the other kind's is empty (``""``, an empty array, 0, ``None``).
 
     Attributes:
         kind: Which compiled plant class runs it (:data:`PLANT_KINDS`).
@@ -72,6 +76,17 @@ class CorePlant:
         mu: Proximal regularisation [-].
         max_iter: Proximal solver iterations at most.
         platform_joint_id: The platform's joint, whose Jacobian maps a platform wrench.
+        kane: Kind ``"minimal"``: the compiled Kane model of the plant's robot
+            (``pusupu._core.Kane``) whose terms the plant steps on.
+        pose0: Kind ``"minimal"``: the initial pose (5,) [m, rad].
+        slider_q: Kind ``"minimal"``: q indices of the sliders in the tree vectors, int64 (6,).
+        slider_v: Kind ``"minimal"``: their v indices, int64 (6,).
+        middle_q: Kind ``"minimal"``: q indices of the middle branch's joints, int64 (5,).
+        middle_v: Kind ``"minimal"``: their v indices, int64 (5,) (where a wrench's J_P^T w
+            is handed over).
+        armature: Kind ``"minimal"``: the tree's armature without friction (nv,) [kg].
+        tool_mass: Kind ``"minimal"``: point mass at O_B [kg].
+        gravity: Kind ``"minimal"``: gravitational acceleration [m/s^2].
     """
 
     kind: str
@@ -86,6 +101,15 @@ class CorePlant:
     mu: float
     max_iter: int
     platform_joint_id: int
+    kane: object = None
+    pose0: np.ndarray = field(default_factory=lambda: _EMPTY_F)
+    slider_q: np.ndarray = field(default_factory=lambda: _EMPTY_I)
+    slider_v: np.ndarray = field(default_factory=lambda: _EMPTY_I)
+    middle_q: np.ndarray = field(default_factory=lambda: _EMPTY_I)
+    middle_v: np.ndarray = field(default_factory=lambda: _EMPTY_I)
+    armature: np.ndarray = field(default_factory=lambda: _EMPTY_F)
+    tool_mass: float = 0.0
+    gravity: float = 0.0
 
 
 def core_plant(pm: PinocchioModel) -> CorePlant:
@@ -112,6 +136,40 @@ def core_plant(pm: PinocchioModel) -> CorePlant:
         baumgarte_kd=_frozen([cm.m_baumgarte_parameters.Kd for cm in cms]),
         accuracy=float(s.accuracy), mu=float(s.mu), max_iter=int(s.max_iter),
         platform_joint_id=int(pm.model.getJointId(PLATFORM_JOINT)))
+
+
+def core_minimal_plant(spec: PlantSpec) -> tuple[CorePlant, np.ndarray]:
+    """The compiled core's minimal-coordinate plant of a scenario's plant, and its q0.
+
+    The terms are those of :class:`~pusupu.simulation.plants.MinimalPlant` with the compiled
+    Kane model; q0 is the scenario's with the sliders at that model's inverse kinematics of the
+    initial pose, the sliders the Python plant starts from.
+
+    Raises:
+        InputError: The plant does not start at rest (the compiled plant starts at rest).
+    """
+    if np.any(spec.v0 != 0.0):
+        raise InputError("the compiled minimal plant starts at rest: v0 must be zero "
+                         "(run engine='python')")
+    pm = spec.model
+    kane = KaneModel(pm.robot)._core
+    assert kane is not None
+    pose0 = middle_pose(spec.q0[spec.middle_q])
+    zero = np.zeros((1, 5))
+    q0 = spec.q0.copy()
+    q0[spec.slider_q] = kane.slider_motion(np.ascontiguousarray(pose0[None]), zero, zero)[0][0]
+    m = pm.model
+    middle_v = [m.joints[m.getJointId(n)].idx_v for n in MIDDLE_JOINTS]
+    assert spec.armature is not None
+    plant = CorePlant(
+        kind="minimal", model="", joint1_id=_EMPTY_I, joint1_placement=_EMPTY_F,
+        joint2_id=_EMPTY_I, joint2_placement=_EMPTY_F, baumgarte_kp=_EMPTY_F,
+        baumgarte_kd=_EMPTY_F, accuracy=0.0, mu=0.0, max_iter=0, platform_joint_id=0,
+        kane=kane, pose0=_frozen(pose0), slider_q=_frozen(spec.slider_q, np.int64),
+        slider_v=_frozen(spec.slider_v, np.int64), middle_q=_frozen(spec.middle_q, np.int64),
+        middle_v=_frozen(middle_v, np.int64), armature=_frozen(spec.armature),
+        tool_mass=float(spec.tool_mass), gravity=float(pm.robot.params.inertia.gravity))
+    return plant, q0
 
 
 @dataclass(frozen=True, eq=False)
@@ -365,12 +423,17 @@ def core_scenario(sc: Scenario) -> CoreScenario:
     armature = p.model.model.armature if p.armature is None else p.armature
     # The G the plant is built with (plants.make_plant): through springs, the sliders' G_s.
     damping = m.velocity_gain if tr is None else tr.slider_gain(m.velocity_gain)
+    q0 = p.q0
+    if sc.settings.plant == "minimal":
+        plant, q0 = core_minimal_plant(p)
+    else:
+        plant = core_plant(p.model)
     return CoreScenario(
-        plant=core_plant(p.model), dt=float(sc.dt), n_steps=int(sc.n_steps),
+        plant=plant, dt=float(sc.dt), n_steps=int(sc.n_steps),
         record_every=int(sc.record_every), n_records=int(sc.n_records),
         max_force_n=float(sc.max_force_n), max_current_a=float(sc.max_current_a),
         max_closure_m=float(sc.max_closure_m),
-        q0=_frozen(p.q0), v0=_frozen(p.v0), slider_q=_frozen(p.slider_q, np.int64),
+        q0=_frozen(q0), v0=_frozen(p.v0), slider_q=_frozen(p.slider_q, np.int64),
         slider_v=_frozen(p.slider_v, np.int64), middle_q=_frozen(p.middle_q, np.int64),
         rotor_inertia=float(p.rotor_inertia), armature=_frozen(armature),
         has_friction=fr is not None,

@@ -118,7 +118,7 @@ class SimulationSettings:
             weight and its inertia; 0 for none).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines), ``"minimal"`` (the pose and its rates, Kane's terms, no closures to
-            solve; the Python engine only) or ``"mujoco"`` (MuJoCo's soft closures; the Python
+            solve; both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python
             engine only, needs the ``mujoco`` extra). Controllers, theory and models are the
             same.
     """

@@ -51,8 +51,8 @@ class AgreementRow:
         angle_rad: Largest alpha / beta difference [rad].
         force_n: Largest screw-force difference [N].
         completed: Both runs completed.
-        minimal_s: Wall time of the minimal plant's run (Python engine) [s].
-        pinocchio_s: Wall time of the Pinocchio plant's run (default engine) [s].
+        minimal_s: Wall time of the minimal plant's run (:func:`simulate`'s) [s].
+        pinocchio_s: Wall time of the Pinocchio plant's run [s].
     """
 
     controller: str
@@ -113,7 +113,8 @@ class PlantAgreement:
 
 def plant_agreement(robot: Robot, controllers: tuple[str, ...] = CONTROLLERS,
                     dts: tuple[float, ...] = DTS, base: SimulationSettings | None = None,
-                    plant_robot: Robot | None = None, branch6_model=None) -> PlantAgreement:
+                    plant_robot: Robot | None = None, branch6_model=None,
+                    engine: str | None = None) -> PlantAgreement:
     """Run each controller at each dt on both plants and compare the recorded signals.
 
     Args:
@@ -124,6 +125,7 @@ def plant_agreement(robot: Robot, controllers: tuple[str, ...] = CONTROLLERS,
             overridden.
         plant_robot: The plant (``None``: :func:`heavier_plant` of ``robot``).
         branch6_model: The fuzzy-PI's feedback model (``None``: the default fit).
+        engine: Closed-loop engine of both plants (``None``: the default, the compiled one).
 
     Returns:
         The study.
@@ -134,9 +136,9 @@ def plant_agreement(robot: Robot, controllers: tuple[str, ...] = CONTROLLERS,
     for ctl in controllers:
         for dt in dts:
             s = dataclasses.replace(b, controller=ctl, dt=dt, plant="pinocchio")
-            ref = simulate(robot, s, branch6_model, plant_robot=plant)
+            ref = simulate(robot, s, branch6_model, plant_robot=plant, engine=engine)
             ours = simulate(robot, dataclasses.replace(s, plant="minimal"), branch6_model,
-                            plant_robot=plant)
+                            plant_robot=plant, engine=engine)
             n = min(ref.t.size, ours.t.size)
             duration = max(duration, round(float(ref.t[-1]), 9))
             rows.append(AgreementRow(

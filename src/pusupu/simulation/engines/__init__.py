@@ -16,7 +16,7 @@ Engine = Callable[[Scenario, bool], EngineOutput]
 
 
 #: The plants the compiled engine has built in.
-CORE_PLANTS = ("pinocchio",)
+CORE_PLANTS = ("pinocchio", "minimal")
 
 
 def core_lacks(settings: SimulationSettings) -> str:

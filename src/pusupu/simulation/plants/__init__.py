@@ -3,7 +3,7 @@
 :func:`make_plant` builds the plant a scenario's settings name (``SimulationSettings.plant``):
 ``"pinocchio"`` (the reference, Pinocchio's constrained dynamics), ``"minimal"`` (the pose and
 its rates, Kane's terms, no constraint solver) or ``"mujoco"`` (MuJoCo's soft closures, the
-``mujoco`` extra). The compiled engine has the Pinocchio plant built in.
+``mujoco`` extra). The compiled engine has the Pinocchio and the minimal plant built in.
 """
 
 from __future__ import annotations
