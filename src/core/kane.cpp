@@ -143,6 +143,27 @@ class Kane {
     }
   }
 
+  /// terms() at acc = 0 and at each unit task acceleration e_k (rhs (6, 5): the bias and the
+  /// columns of M plus it), one position-and-velocity pass for the six; G, the sliders, their
+  /// rates and Jdot x' (the slider accelerations at acc = 0) from the first.
+  void unit_terms(const double *pose, const double *vel, double *G, double (*rhs)[5], double *s,
+                  double *sd, double *sdd) const {
+    Motion m;
+    Rates r;
+    motion_rates(pose, vel, m, r);
+    double acc[5], Gk[30];
+    for (int k = 0; k < 6; ++k) {
+      for (int j = 0; j < 5; ++j) acc[j] = j == k - 1 ? 1.0 : 0.0;
+      motion_acc(acc, r, m);
+      dynamics(m, pose, vel, acc, nullptr, nullptr, k == 0 ? G : Gk, rhs[k], nullptr, nullptr);
+      if (k == 0) {
+        std::copy_n(m.s, 6, s);
+        std::copy_n(m.sd, 6, sd);
+        std::copy_n(m.sdd, 6, sdd);
+      }
+    }
+  }
+
   /// Slider positions [m], rates [m/s] and accelerations [m/s^2], (N, 6) each (the
   /// platform_motion fields sliders, sliders_dot, sliders_ddot; no workspace test).
   nb::tuple slider_motion(const In &pose, const In &vel, const In &acc) const {
@@ -189,41 +210,55 @@ class Kane {
     return n;
   }
 
+  /// What motion's acceleration part reads of its position and velocity part.
+  struct Rates {
+    double x, y, z, xd, yd, zd, rho2, rho, d, dd, th1d, rhod, num2;
+    double bd, dl_d, sdl, cdl, sb, cb, Nn, Dn, h, num, hd, gd;
+    double Jd[3][3], c1d[3], c2d[3];
+    double t3[6][3], rel2[6];  // per leg: omega x (omega x rho_i), |B_i' - A_i'|^2
+    double ey[3], ex[3], cxe[3], cwe[3], th2d, th4d, th5d;
+  };
+
   /// kinematics.platform_motion for one sample (no workspace test).
   void motion(const double *pose, const double *vel, const double *acc, Motion &m) const {
+    Rates r;
+    motion_rates(pose, vel, m, r);
+    motion_acc(acc, r, m);
+  }
+
+  /// The position and velocity part of motion (everything but th1dd, ddd, th24dd, eps, Bdd,
+  /// sdd): the same expressions in the same order.
+  void motion_rates(const double *pose, const double *vel, Motion &m, Rates &r) const {
     // ---- _middle_angles
     const double x = pose[0], y = pose[1], z = pose[2], alpha = pose[3], beta = pose[4];
     const double xd = vel[0], yd = vel[1], zd = vel[2];
-    const double xdd = acc[0], ydd = acc[1], zdd = acc[2];
     const double rho2 = y * y + z * z, rho = std::sqrt(rho2), d = std::sqrt(rho2 + x * x);
     const double th1 = std::atan2(y, -z);
     const double num1 = -z * yd + y * zd, th1d = num1 / rho2, rhod = (y * yd + z * zd) / rho;
-    const double th1dd = (-z * ydd + y * zdd) / rho2 - 2.0 * th1d * rho * rhod / rho2;
     const double dd = (x * xd + y * yd + z * zd) / d;
-    const double ddd = (xd * xd + yd * yd + zd * zd + x * xdd + y * ydd + z * zdd - dd * dd) / d;
-    const double rhodd = (yd * yd + zd * zd + y * ydd + z * zdd) / rho - rhod * rhod / rho;
-    const double num2 = -rho * xd + x * rhod, num2d = -rho * xdd + x * rhodd;
-    const double th2d = num2 / (d * d), th2dd = (num2d - 2.0 * num2 * dd / d) / (d * d);
-    m.d = d, m.dd = dd, m.ddd = ddd, m.th1 = th1, m.th1d = th1d, m.th1dd = th1dd;
+    const double num2 = -rho * xd + x * rhod;
+    const double th2d = num2 / (d * d);
+    m.d = d, m.dd = dd, m.th1 = th1, m.th1d = th1d;
+    r.x = x, r.y = y, r.z = z, r.xd = xd, r.yd = yd, r.zd = zd, r.rho2 = rho2, r.rho = rho;
+    r.d = d, r.dd = dd, r.th1d = th1d, r.rhod = rhod, r.num2 = num2, r.th2d = th2d;
 
-    // ---- _gamma: the dependent spin and its derivatives
-    const double ad = vel[3], bd = vel[4], add = acc[3], bdd = acc[4];
-    const double delta = alpha - th1, dl_d = ad - th1d, dl_dd = add - th1dd;
+    // ---- _gamma: the dependent spin and its rate
+    const double ad = vel[3], bd = vel[4];
+    const double delta = alpha - th1, dl_d = ad - th1d;
     const double sdl = std::sin(delta), cdl = std::cos(delta), sb = std::sin(beta),
                  cb = std::cos(beta);
     const double Nn = sdl * sb, Dn = cdl;
     const double gamma = -std::atan2(Nn, Dn);
     const double Nd = cdl * sb * dl_d + sdl * cb * bd, Dd = -sdl * dl_d;
-    const double Ndd = (-sdl * sb * (dl_d * dl_d) + cdl * sb * dl_dd + 2.0 * cdl * cb * dl_d * bd -
-                        sdl * sb * (bd * bd) + sdl * cb * bdd);
-    const double Ddd = -cdl * (dl_d * dl_d) - sdl * dl_dd;
-    const double h = Nn * Nn + Dn * Dn, num = Dn * Nd - Nn * Dd, numd = Dn * Ndd - Nn * Ddd;
+    const double h = Nn * Nn + Dn * Dn, num = Dn * Nd - Nn * Dd;
     const double hd = 2.0 * (Nn * Nd + Dn * Dd);
-    const double gd = -num / h, gdd = -(numd * h - num * hd) / (h * h);
+    const double gd = -num / h;
     const double a_delta = -sb / h, a_beta = -sdl * cdl * cb / h;
     const double grad[5] = {0.0, a_delta * z / rho2, -a_delta * y / rho2, a_delta, a_beta};
+    r.bd = bd, r.dl_d = dl_d, r.sdl = sdl, r.cdl = cdl, r.sb = sb, r.cb = cb;
+    r.Nn = Nn, r.Dn = Dn, r.h = h, r.num = num, r.hd = hd, r.gd = gd;
 
-    // ---- rotation, J_d, W, omega, epsilon
+    // ---- rotation, J_d, W, omega
     const double ca = std::cos(alpha), sa = std::sin(alpha), cg = std::cos(gamma),
                  sg = std::sin(gamma);
     const double R[3][3] = {{cb * cg, -cb * sg, sb},
@@ -232,32 +267,30 @@ class Kane {
     const double Jd[3][3] = {{1.0, 0.0, sb}, {0.0, ca, -sa * cb}, {0.0, sa, ca * cb}};
     for (int i = 0; i < 3; ++i) {
       std::copy_n(R[i], 3, m.R[i]);
+      std::copy_n(Jd[i], 3, r.Jd[i]);
       for (int j = 0; j < 5; ++j)
         m.W[i][j] = (j == 3 ? Jd[i][0] : j == 4 ? Jd[i][1] : 0.0) + Jd[i][2] * grad[j];
     }
-    const double rates[3] = {ad, bd, gd}, racc[3] = {add, bdd, gdd};
+    const double rates[3] = {ad, bd, gd};
     const double c1d[3] = {0.0, -sa * ad, ca * ad};
     const double c2d[3] = {cb * bd, -ca * cb * ad + sa * sb * bd, -sa * cb * ad - ca * sb * bd};
     for (int i = 0; i < 3; ++i) {
       m.omega[i] = Jd[i][0] * rates[0] + Jd[i][1] * rates[1] + Jd[i][2] * rates[2];
-      m.eps[i] = (Jd[i][0] * racc[0] + Jd[i][1] * racc[1] + Jd[i][2] * racc[2]) + c1d[i] * bd +
-                 c2d[i] * gd;
+      r.c1d[i] = c1d[i], r.c2d[i] = c2d[i];
     }
 
     // ---- legs: hinges, sliders, J_H rows (n_i . (B_dot - A_dot) = 0)
-    const double P[3] = {x, y, z}, Pd[3] = {xd, yd, zd}, Pdd[3] = {xdd, ydd, zdd};
+    const double P[3] = {x, y, z}, Pd[3] = {xd, yd, zd};
     for (int i = 0; i < 6; ++i) {
-      double *rho_i = m.rho[i], *Bd = m.Bd[i], *Bdd = m.Bdd[i], *e = m.e[i];
-      double B[3], t1[3], t2[3], t3[3], er[3];
-      for (int r = 0; r < 3; ++r)
-        rho_i[r] = R[r][0] * hinge_[i][0] + R[r][1] * hinge_[i][1] + R[r][2] * hinge_[i][2];
+      double *rho_i = m.rho[i], *Bd = m.Bd[i], *e = m.e[i], *t3 = r.t3[i];
+      double B[3], t1[3], er[3];
+      for (int k = 0; k < 3; ++k)
+        rho_i[k] = R[k][0] * hinge_[i][0] + R[k][1] * hinge_[i][1] + R[k][2] * hinge_[i][2];
       cross(m.omega, rho_i, t1);
-      cross(m.eps, rho_i, t2);
       cross(m.omega, t1, t3);
-      for (int r = 0; r < 3; ++r) {
-        B[r] = P[r] + rho_i[r];
-        Bd[r] = Pd[r] + t1[r];
-        Bdd[r] = Pdd[r] + t2[r] + t3[r];
+      for (int k = 0; k < 3; ++k) {
+        B[k] = P[k] + rho_i[k];
+        Bd[k] = Pd[k] + t1[k];
       }
       const double dx = B[0] - rail_[i][0], dy = B[1] - rail_[i][1];
       const double Li = L_[i], hi = std::sqrt(Li * Li - dx * dx - dy * dy);
@@ -268,7 +301,7 @@ class Kane {
       e[0] = rail_[i][0] - B[0], e[1] = rail_[i][1] - B[1], e[2] = Az - B[2];
       m.sd[i] = dot(e, Bd) / hi;
       const double rel[3] = {Bd[0], Bd[1], Bd[2] - m.sd[i]};
-      m.sdd[i] = (dot(e, Bdd) - dot(rel, rel)) / hi;
+      r.rel2[i] = dot(rel, rel);
       cross(e, rho_i, er);
       for (int j = 0; j < 5; ++j)
         m.J[i][j] =
@@ -279,15 +312,56 @@ class Kane {
     // ---- lower U of the middle branch: R = Rx(th1) Ry(th2) Ry(th4) Rx(th5), its rates
     const double xhat[3] = {1.0, 0.0, 0.0}, ey[3] = {0.0, std::cos(th1), std::sin(th1)};
     const double ex[3] = {R[0][0], R[1][0], R[2][0]};
-    double wrel[3], wc[3], cxe[3], cwe[3], wrel2[3];
-    for (int r = 0; r < 3; ++r) wrel[r] = m.omega[r] - th1d * xhat[r] - th2d * ey[r];
+    double wrel[3], wc[3];
+    for (int k = 0; k < 3; ++k) wrel[k] = m.omega[k] - th1d * xhat[k] - th2d * ey[k];
     const double th4d = dot(wrel, ey), th5d = dot(wrel, ex);
-    for (int r = 0; r < 3; ++r) wc[r] = th1d * xhat[r] + (th2d + th4d) * ey[r];
-    cross(xhat, ey, cxe);
-    cross(wc, ex, cwe);
-    for (int r = 0; r < 3; ++r)
-      wrel2[r] = m.eps[r] - th1dd * xhat[r] - (((th2d + th4d) * th1d) * cxe[r] + th5d * cwe[r]);
-    const double th4dd = dot(wrel2, ey) - th2dd;
+    for (int k = 0; k < 3; ++k) wc[k] = th1d * xhat[k] + (th2d + th4d) * ey[k];
+    cross(xhat, ey, r.cxe);
+    cross(wc, ex, r.cwe);
+    std::copy_n(ey, 3, r.ey), std::copy_n(ex, 3, r.ex);
+    r.th4d = th4d, r.th5d = th5d;
+  }
+
+  /// The acceleration part of motion: th1dd, ddd, th24dd, eps, Bdd, sdd.
+  void motion_acc(const double *acc, const Rates &r, Motion &m) const {
+    const double x = r.x, y = r.y, z = r.z, xd = r.xd, yd = r.yd, zd = r.zd, rho2 = r.rho2,
+                 rho = r.rho, d = r.d, dd = r.dd, th1d = r.th1d, rhod = r.rhod;
+    const double xdd = acc[0], ydd = acc[1], zdd = acc[2];
+    const double th1dd = (-z * ydd + y * zdd) / rho2 - 2.0 * th1d * rho * rhod / rho2;
+    const double ddd = (xd * xd + yd * yd + zd * zd + x * xdd + y * ydd + z * zdd - dd * dd) / d;
+    const double rhodd = (yd * yd + zd * zd + y * ydd + z * zdd) / rho - rhod * rhod / rho;
+    const double num2d = -rho * xdd + x * rhodd;
+    const double th2dd = (num2d - 2.0 * r.num2 * dd / d) / (d * d);
+    m.ddd = ddd, m.th1dd = th1dd;
+
+    const double bd = r.bd, add = acc[3], bdd = acc[4];
+    const double dl_d = r.dl_d, dl_dd = add - th1dd;
+    const double sdl = r.sdl, cdl = r.cdl, sb = r.sb, cb = r.cb, Nn = r.Nn, Dn = r.Dn;
+    const double Ndd = (-sdl * sb * (dl_d * dl_d) + cdl * sb * dl_dd + 2.0 * cdl * cb * dl_d * bd -
+                        sdl * sb * (bd * bd) + sdl * cb * bdd);
+    const double Ddd = -cdl * (dl_d * dl_d) - sdl * dl_dd;
+    const double h = r.h, num = r.num, numd = Dn * Ndd - Nn * Ddd, hd = r.hd;
+    const double gd = r.gd, gdd = -(numd * h - num * hd) / (h * h);
+
+    const double racc[3] = {add, bdd, gdd};
+    for (int i = 0; i < 3; ++i)
+      m.eps[i] = (r.Jd[i][0] * racc[0] + r.Jd[i][1] * racc[1] + r.Jd[i][2] * racc[2]) +
+                 r.c1d[i] * bd + r.c2d[i] * gd;
+
+    const double Pdd[3] = {xdd, ydd, zdd};
+    for (int i = 0; i < 6; ++i) {
+      double *Bdd = m.Bdd[i], t2[3];
+      cross(m.eps, m.rho[i], t2);
+      for (int k = 0; k < 3; ++k) Bdd[k] = Pdd[k] + t2[k] + r.t3[i][k];
+      m.sdd[i] = (dot(m.e[i], Bdd) - r.rel2[i]) / m.h[i];
+    }
+
+    const double xhat[3] = {1.0, 0.0, 0.0};
+    double wrel2[3];
+    for (int k = 0; k < 3; ++k)
+      wrel2[k] = m.eps[k] - th1dd * xhat[k] -
+                 (((r.th2d + r.th4d) * th1d) * r.cxe[k] + r.th5d * r.cwe[k]);
+    const double th4dd = dot(wrel2, r.ey) - th2dd;
     m.th24dd = th2dd + th4dd;
   }
 
@@ -560,16 +634,10 @@ class MinimalPlant final : public pusupu::Plant {
   /// MinimalPlant._evaluate: sliders, J_s, Jdot_s x', M and b at (x, x').
   void evaluate() {
     if (!(x_[2] < 0.0)) return fail();
-    double G[30], rhs[6][5], acc[5];
-    for (int k = 0; k < 6; ++k) {
-      for (int j = 0; j < 5; ++j) acc[j] = j == k - 1 ? 1.0 : 0.0;
-      const bool first = k == 0;
-      kane_->terms(x_, xd_, acc, nullptr, nullptr, G, rhs[k], first ? s_ : nullptr,
-                   first ? sd_ : nullptr, first ? jd_ : nullptr);
-      if (first)
-        for (int j = 0; j < 5; ++j)
-          for (int i = 0; i < 6; ++i) J_[i][j] = G[6 * j + i];
-    }
+    double G[30], rhs[6][5];
+    kane_->unit_terms(x_, xd_, G, rhs, s_, sd_, jd_);
+    for (int j = 0; j < 5; ++j)
+      for (int i = 0; i < 6; ++i) J_[i][j] = G[6 * j + i];
     bool finite = true;
     double Mk[5][5];
     for (int i = 0; i < 5; ++i) {
