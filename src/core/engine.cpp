@@ -5,9 +5,9 @@
 // operation by operation, in the same order, on the same numbers: the blocks (actuator_bank.hpp,
 // branch6.hpp and what it holds, internal_force.hpp, transmission.hpp, rule_tables.hpp,
 // recorder.hpp) are the Python blocks' twins, the plant is the class of CorePlant.kind
-// (plant.hpp; today the Pinocchio constrained plant, the same libpinocchio constraintDynamics
-// the `pin` wheel calls, and its platform-wrench Jacobian). Where a comment says "python.py" it
-// names the line this code mirrors.
+// (plant.hpp; the Pinocchio constrained plant, the same libpinocchio constraintDynamics the
+// `pin` wheel calls, and its platform-wrench Jacobian; or kane.cpp's minimal-coordinate plant).
+// Where a comment says "python.py" it names the line this code mirrors.
 //
 // Units: SI throughout (m, rad, s, N, A); forces are slider forces [N], positive up.
 

@@ -16,7 +16,8 @@ C++ clock, the same 1 s force-PI scenario) over ``mujoco_step_us`` / ``mujoco_ba
 (the issue's goal <= 1.0; moonshot: below the bare ``mj_step``).
 ``minimal_over_mujoco_bare``: the compiled loop per step on the minimal-coordinate plant
 (``minimal_1s_step_us``, the same scenario, checked against the project's plant) over the bare
-``mj_step`` (issue 28's goal <= 0.5). Before
+``mj_step`` (issue 28's goal <= 0.5), the median of per-round ratios measured back to back
+(the two figures above are measured apart, so the machine's load moves their ratio). Before
 any time counts, the MuJoCo run is checked against the project's plant (the tolerances of
 ``pusupu check --engine mujoco``). Without MuJoCo installed only ``mujoco_available = 0`` is
 reported.
@@ -116,7 +117,10 @@ def run(quick: bool = False) -> dict[str, float]:
     minimal = core.run(sm)
     assert minimal.divergence is None
     assert np.abs(minimal.sliders - core.run(sc).sliders).max() < tol.slider
-    out["minimal_1s_step_us"] = 1e6 * float(np.median(
-        [core.run_timed(sm)[1] / sm.n_steps for _ in range(repeat)]))
-    out["minimal_over_mujoco_bare"] = out["minimal_1s_step_us"] / out["mujoco_bare_step_us"]
+    steps_us, ratios = [], []
+    for _ in range(repeat):  # back to back, so that both see the same machine load
+        steps_us.append(1e6 * core.run_timed(sm)[1] / sm.n_steps)
+        ratios.append(steps_us[-1] / _bare_step_us(robot, 1, 500 if quick else 3000))
+    out["minimal_1s_step_us"] = float(np.median(steps_us))
+    out["minimal_over_mujoco_bare"] = float(np.median(ratios))
     return out

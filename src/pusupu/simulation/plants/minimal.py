@@ -14,8 +14,8 @@ and :math:`J_s^T u = M \ddot x + b` for slider forces u. The slider armature :ma
 (reflected rotor inertia, the servos' implicit :math:`dt\,G_i` and, with friction, the slope
 :math:`dt\,s_i(v)`), which the Pinocchio plant puts on the slider joints, enters as
 :math:`J_s^T \mathrm{diag}(a) J_s` in M and :math:`J_s^T \mathrm{diag}(a) \dot J_s \dot x` in b;
-a tool mass m at O_B as :math:`m I_3` on the position block of M and its weight in b. One step
-solves
+a tool mass m at O_B as :math:`m I_3` on the position block of M and its weight in b
+(:math:`E = \mathrm{diag}(1, 1, 1, 0, 0)`, :math:`g_E = (0, 0, g, 0, 0)`). One step solves
 
 .. math:: \bigl(M + J_s^T A J_s + m E\bigr)\ddot x
    = J_s^T\bigl(f_0 - G \dot s + F_f(\dot s) - A \dot J_s \dot x\bigr) + J_P^T w - b - m\,g_E
@@ -25,7 +25,8 @@ and advances by semi-implicit Euler, :math:`\dot x^+ = \dot x + dt\,\ddot x`,
 :class:`~pusupu.simulation.plants.PinocchioPlant` (``docs/simulation.md`` measures how the two
 converge to each other with dt). The compliant transmission is not the plant's: the loop's
 springs (:class:`~pusupu.actuators.Transmission`) hand the plant slider forces
-:math:`f_0 - G_s v^+` as for a rigid drive.
+:math:`f_0 - G_s v^+` as for a rigid drive. The compiled engine has the same plant
+(``MinimalPlant`` in src/core/kane.cpp, the same operations on the same compiled Kane terms).
 
 Failure: a pose whose inverse kinematics has no real solution (a leg out of reach, the
 platform above the fixed frame) or a mass matrix that is not positive definite leaves the
