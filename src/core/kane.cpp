@@ -16,10 +16,16 @@
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/optional.h>
+
+#include "input.hpp"
+#include "plant.hpp"
 
 namespace nb = nanobind;
 
@@ -121,6 +127,43 @@ class Kane {
     return nb::make_tuple(G_a, rhs_a, u_a, n_a, valid);
   }
 
+  /// One sample of inverse_dynamics without its min-norm solution and workspace test: G (5, 6)
+  /// and rhs (5,), with the sample's sliders, rates and accelerations (slider_motion's) when
+  /// `s` is not null. F, M: the platform wrench (3,) each, or null.
+  void terms(const double *pose, const double *vel, const double *acc, const double *F,
+             const double *M, double *G, double *rhs, double *s, double *sd,
+             double *sdd) const {
+    Motion m;
+    motion(pose, vel, acc, m);
+    dynamics(m, pose, vel, acc, F, M, G, rhs, nullptr, nullptr);
+    if (s) {
+      std::copy_n(m.s, 6, s);
+      std::copy_n(m.sd, 6, sd);
+      std::copy_n(m.sdd, 6, sdd);
+    }
+  }
+
+  /// terms() at acc = 0 and at each unit task acceleration e_k (rhs (6, 5): the bias and the
+  /// columns of M plus it), one position-and-velocity pass for the six; G, the sliders, their
+  /// rates and Jdot x' (the slider accelerations at acc = 0) from the first.
+  void unit_terms(const double *pose, const double *vel, double *G, double (*rhs)[5], double *s,
+                  double *sd, double *sdd) const {
+    Motion m;
+    Rates r;
+    motion_rates(pose, vel, m, r);
+    double acc[5], Gk[30];
+    for (int k = 0; k < 6; ++k) {
+      for (int j = 0; j < 5; ++j) acc[j] = j == k - 1 ? 1.0 : 0.0;
+      motion_acc(acc, r, m);
+      dynamics(m, pose, vel, acc, nullptr, nullptr, k == 0 ? G : Gk, rhs[k], nullptr, nullptr);
+      if (k == 0) {
+        std::copy_n(m.s, 6, s);
+        std::copy_n(m.sd, 6, sd);
+        std::copy_n(m.sdd, 6, sdd);
+      }
+    }
+  }
+
   /// Slider positions [m], rates [m/s] and accelerations [m/s^2], (N, 6) each (the
   /// platform_motion fields sliders, sliders_dot, sliders_ddot; no workspace test).
   nb::tuple slider_motion(const In &pose, const In &vel, const In &acc) const {
@@ -167,41 +210,55 @@ class Kane {
     return n;
   }
 
+  /// What motion's acceleration part reads of its position and velocity part.
+  struct Rates {
+    double x, y, z, xd, yd, zd, rho2, rho, d, dd, th1d, rhod, num2;
+    double bd, dl_d, sdl, cdl, sb, cb, Nn, Dn, h, num, hd, gd;
+    double Jd[3][3], c1d[3], c2d[3];
+    double t3[6][3], rel2[6];  // per leg: omega x (omega x rho_i), |B_i' - A_i'|^2
+    double ey[3], ex[3], cxe[3], cwe[3], th2d, th4d, th5d;
+  };
+
   /// kinematics.platform_motion for one sample (no workspace test).
   void motion(const double *pose, const double *vel, const double *acc, Motion &m) const {
+    Rates r;
+    motion_rates(pose, vel, m, r);
+    motion_acc(acc, r, m);
+  }
+
+  /// The position and velocity part of motion (everything but th1dd, ddd, th24dd, eps, Bdd,
+  /// sdd): the same expressions in the same order.
+  void motion_rates(const double *pose, const double *vel, Motion &m, Rates &r) const {
     // ---- _middle_angles
     const double x = pose[0], y = pose[1], z = pose[2], alpha = pose[3], beta = pose[4];
     const double xd = vel[0], yd = vel[1], zd = vel[2];
-    const double xdd = acc[0], ydd = acc[1], zdd = acc[2];
     const double rho2 = y * y + z * z, rho = std::sqrt(rho2), d = std::sqrt(rho2 + x * x);
     const double th1 = std::atan2(y, -z);
     const double num1 = -z * yd + y * zd, th1d = num1 / rho2, rhod = (y * yd + z * zd) / rho;
-    const double th1dd = (-z * ydd + y * zdd) / rho2 - 2.0 * th1d * rho * rhod / rho2;
     const double dd = (x * xd + y * yd + z * zd) / d;
-    const double ddd = (xd * xd + yd * yd + zd * zd + x * xdd + y * ydd + z * zdd - dd * dd) / d;
-    const double rhodd = (yd * yd + zd * zd + y * ydd + z * zdd) / rho - rhod * rhod / rho;
-    const double num2 = -rho * xd + x * rhod, num2d = -rho * xdd + x * rhodd;
-    const double th2d = num2 / (d * d), th2dd = (num2d - 2.0 * num2 * dd / d) / (d * d);
-    m.d = d, m.dd = dd, m.ddd = ddd, m.th1 = th1, m.th1d = th1d, m.th1dd = th1dd;
+    const double num2 = -rho * xd + x * rhod;
+    const double th2d = num2 / (d * d);
+    m.d = d, m.dd = dd, m.th1 = th1, m.th1d = th1d;
+    r.x = x, r.y = y, r.z = z, r.xd = xd, r.yd = yd, r.zd = zd, r.rho2 = rho2, r.rho = rho;
+    r.d = d, r.dd = dd, r.th1d = th1d, r.rhod = rhod, r.num2 = num2, r.th2d = th2d;
 
-    // ---- _gamma: the dependent spin and its derivatives
-    const double ad = vel[3], bd = vel[4], add = acc[3], bdd = acc[4];
-    const double delta = alpha - th1, dl_d = ad - th1d, dl_dd = add - th1dd;
+    // ---- _gamma: the dependent spin and its rate
+    const double ad = vel[3], bd = vel[4];
+    const double delta = alpha - th1, dl_d = ad - th1d;
     const double sdl = std::sin(delta), cdl = std::cos(delta), sb = std::sin(beta),
                  cb = std::cos(beta);
     const double Nn = sdl * sb, Dn = cdl;
     const double gamma = -std::atan2(Nn, Dn);
     const double Nd = cdl * sb * dl_d + sdl * cb * bd, Dd = -sdl * dl_d;
-    const double Ndd = (-sdl * sb * (dl_d * dl_d) + cdl * sb * dl_dd + 2.0 * cdl * cb * dl_d * bd -
-                        sdl * sb * (bd * bd) + sdl * cb * bdd);
-    const double Ddd = -cdl * (dl_d * dl_d) - sdl * dl_dd;
-    const double h = Nn * Nn + Dn * Dn, num = Dn * Nd - Nn * Dd, numd = Dn * Ndd - Nn * Ddd;
+    const double h = Nn * Nn + Dn * Dn, num = Dn * Nd - Nn * Dd;
     const double hd = 2.0 * (Nn * Nd + Dn * Dd);
-    const double gd = -num / h, gdd = -(numd * h - num * hd) / (h * h);
+    const double gd = -num / h;
     const double a_delta = -sb / h, a_beta = -sdl * cdl * cb / h;
     const double grad[5] = {0.0, a_delta * z / rho2, -a_delta * y / rho2, a_delta, a_beta};
+    r.bd = bd, r.dl_d = dl_d, r.sdl = sdl, r.cdl = cdl, r.sb = sb, r.cb = cb;
+    r.Nn = Nn, r.Dn = Dn, r.h = h, r.num = num, r.hd = hd, r.gd = gd;
 
-    // ---- rotation, J_d, W, omega, epsilon
+    // ---- rotation, J_d, W, omega
     const double ca = std::cos(alpha), sa = std::sin(alpha), cg = std::cos(gamma),
                  sg = std::sin(gamma);
     const double R[3][3] = {{cb * cg, -cb * sg, sb},
@@ -210,32 +267,30 @@ class Kane {
     const double Jd[3][3] = {{1.0, 0.0, sb}, {0.0, ca, -sa * cb}, {0.0, sa, ca * cb}};
     for (int i = 0; i < 3; ++i) {
       std::copy_n(R[i], 3, m.R[i]);
+      std::copy_n(Jd[i], 3, r.Jd[i]);
       for (int j = 0; j < 5; ++j)
         m.W[i][j] = (j == 3 ? Jd[i][0] : j == 4 ? Jd[i][1] : 0.0) + Jd[i][2] * grad[j];
     }
-    const double rates[3] = {ad, bd, gd}, racc[3] = {add, bdd, gdd};
+    const double rates[3] = {ad, bd, gd};
     const double c1d[3] = {0.0, -sa * ad, ca * ad};
     const double c2d[3] = {cb * bd, -ca * cb * ad + sa * sb * bd, -sa * cb * ad - ca * sb * bd};
     for (int i = 0; i < 3; ++i) {
       m.omega[i] = Jd[i][0] * rates[0] + Jd[i][1] * rates[1] + Jd[i][2] * rates[2];
-      m.eps[i] = (Jd[i][0] * racc[0] + Jd[i][1] * racc[1] + Jd[i][2] * racc[2]) + c1d[i] * bd +
-                 c2d[i] * gd;
+      r.c1d[i] = c1d[i], r.c2d[i] = c2d[i];
     }
 
     // ---- legs: hinges, sliders, J_H rows (n_i . (B_dot - A_dot) = 0)
-    const double P[3] = {x, y, z}, Pd[3] = {xd, yd, zd}, Pdd[3] = {xdd, ydd, zdd};
+    const double P[3] = {x, y, z}, Pd[3] = {xd, yd, zd};
     for (int i = 0; i < 6; ++i) {
-      double *rho_i = m.rho[i], *Bd = m.Bd[i], *Bdd = m.Bdd[i], *e = m.e[i];
-      double B[3], t1[3], t2[3], t3[3], er[3];
-      for (int r = 0; r < 3; ++r)
-        rho_i[r] = R[r][0] * hinge_[i][0] + R[r][1] * hinge_[i][1] + R[r][2] * hinge_[i][2];
+      double *rho_i = m.rho[i], *Bd = m.Bd[i], *e = m.e[i], *t3 = r.t3[i];
+      double B[3], t1[3], er[3];
+      for (int k = 0; k < 3; ++k)
+        rho_i[k] = R[k][0] * hinge_[i][0] + R[k][1] * hinge_[i][1] + R[k][2] * hinge_[i][2];
       cross(m.omega, rho_i, t1);
-      cross(m.eps, rho_i, t2);
       cross(m.omega, t1, t3);
-      for (int r = 0; r < 3; ++r) {
-        B[r] = P[r] + rho_i[r];
-        Bd[r] = Pd[r] + t1[r];
-        Bdd[r] = Pdd[r] + t2[r] + t3[r];
+      for (int k = 0; k < 3; ++k) {
+        B[k] = P[k] + rho_i[k];
+        Bd[k] = Pd[k] + t1[k];
       }
       const double dx = B[0] - rail_[i][0], dy = B[1] - rail_[i][1];
       const double Li = L_[i], hi = std::sqrt(Li * Li - dx * dx - dy * dy);
@@ -246,7 +301,7 @@ class Kane {
       e[0] = rail_[i][0] - B[0], e[1] = rail_[i][1] - B[1], e[2] = Az - B[2];
       m.sd[i] = dot(e, Bd) / hi;
       const double rel[3] = {Bd[0], Bd[1], Bd[2] - m.sd[i]};
-      m.sdd[i] = (dot(e, Bdd) - dot(rel, rel)) / hi;
+      r.rel2[i] = dot(rel, rel);
       cross(e, rho_i, er);
       for (int j = 0; j < 5; ++j)
         m.J[i][j] =
@@ -257,19 +312,61 @@ class Kane {
     // ---- lower U of the middle branch: R = Rx(th1) Ry(th2) Ry(th4) Rx(th5), its rates
     const double xhat[3] = {1.0, 0.0, 0.0}, ey[3] = {0.0, std::cos(th1), std::sin(th1)};
     const double ex[3] = {R[0][0], R[1][0], R[2][0]};
-    double wrel[3], wc[3], cxe[3], cwe[3], wrel2[3];
-    for (int r = 0; r < 3; ++r) wrel[r] = m.omega[r] - th1d * xhat[r] - th2d * ey[r];
+    double wrel[3], wc[3];
+    for (int k = 0; k < 3; ++k) wrel[k] = m.omega[k] - th1d * xhat[k] - th2d * ey[k];
     const double th4d = dot(wrel, ey), th5d = dot(wrel, ex);
-    for (int r = 0; r < 3; ++r) wc[r] = th1d * xhat[r] + (th2d + th4d) * ey[r];
-    cross(xhat, ey, cxe);
-    cross(wc, ex, cwe);
-    for (int r = 0; r < 3; ++r)
-      wrel2[r] = m.eps[r] - th1dd * xhat[r] - (((th2d + th4d) * th1d) * cxe[r] + th5d * cwe[r]);
-    const double th4dd = dot(wrel2, ey) - th2dd;
+    for (int k = 0; k < 3; ++k) wc[k] = th1d * xhat[k] + (th2d + th4d) * ey[k];
+    cross(xhat, ey, r.cxe);
+    cross(wc, ex, r.cwe);
+    std::copy_n(ey, 3, r.ey), std::copy_n(ex, 3, r.ex);
+    r.th4d = th4d, r.th5d = th5d;
+  }
+
+  /// The acceleration part of motion: th1dd, ddd, th24dd, eps, Bdd, sdd.
+  void motion_acc(const double *acc, const Rates &r, Motion &m) const {
+    const double x = r.x, y = r.y, z = r.z, xd = r.xd, yd = r.yd, zd = r.zd, rho2 = r.rho2,
+                 rho = r.rho, d = r.d, dd = r.dd, th1d = r.th1d, rhod = r.rhod;
+    const double xdd = acc[0], ydd = acc[1], zdd = acc[2];
+    const double th1dd = (-z * ydd + y * zdd) / rho2 - 2.0 * th1d * rho * rhod / rho2;
+    const double ddd = (xd * xd + yd * yd + zd * zd + x * xdd + y * ydd + z * zdd - dd * dd) / d;
+    const double rhodd = (yd * yd + zd * zd + y * ydd + z * zdd) / rho - rhod * rhod / rho;
+    const double num2d = -rho * xdd + x * rhodd;
+    const double th2dd = (num2d - 2.0 * r.num2 * dd / d) / (d * d);
+    m.ddd = ddd, m.th1dd = th1dd;
+
+    const double bd = r.bd, add = acc[3], bdd = acc[4];
+    const double dl_d = r.dl_d, dl_dd = add - th1dd;
+    const double sdl = r.sdl, cdl = r.cdl, sb = r.sb, cb = r.cb, Nn = r.Nn, Dn = r.Dn;
+    const double Ndd = (-sdl * sb * (dl_d * dl_d) + cdl * sb * dl_dd + 2.0 * cdl * cb * dl_d * bd -
+                        sdl * sb * (bd * bd) + sdl * cb * bdd);
+    const double Ddd = -cdl * (dl_d * dl_d) - sdl * dl_dd;
+    const double h = r.h, num = r.num, numd = Dn * Ndd - Nn * Ddd, hd = r.hd;
+    const double gd = r.gd, gdd = -(numd * h - num * hd) / (h * h);
+
+    const double racc[3] = {add, bdd, gdd};
+    for (int i = 0; i < 3; ++i)
+      m.eps[i] = (r.Jd[i][0] * racc[0] + r.Jd[i][1] * racc[1] + r.Jd[i][2] * racc[2]) +
+                 r.c1d[i] * bd + r.c2d[i] * gd;
+
+    const double Pdd[3] = {xdd, ydd, zdd};
+    for (int i = 0; i < 6; ++i) {
+      double *Bdd = m.Bdd[i], t2[3];
+      cross(m.eps, m.rho[i], t2);
+      for (int k = 0; k < 3; ++k) Bdd[k] = Pdd[k] + t2[k] + r.t3[i][k];
+      m.sdd[i] = (dot(m.e[i], Bdd) - r.rel2[i]) / m.h[i];
+    }
+
+    const double xhat[3] = {1.0, 0.0, 0.0};
+    double wrel2[3];
+    for (int k = 0; k < 3; ++k)
+      wrel2[k] = m.eps[k] - th1dd * xhat[k] -
+                 (((r.th2d + r.th4d) * th1d) * r.cxe[k] + r.th5d * r.cwe[k]);
+    const double th4dd = dot(wrel2, r.ey) - th2dd;
     m.th24dd = th2dd + th4dd;
   }
 
-  /// KaneModel.generalized_forces and base.min_norm_solution for one sample.
+  /// KaneModel.generalized_forces and base.min_norm_solution for one sample (the latter
+  /// skipped when u is null).
   void dynamics(const Motion &m, const double *pose, const double *vel, const double *acc,
                 const double *F, const double *M, double *G, double *rhs, double *u,
                 double *nvec) const {
@@ -368,6 +465,7 @@ class Kane {
       for (int i = 0; i < 6; ++i) G[6 * j + i] = m.J[i][j];
     }
 
+    if (!u) return;  // terms(): G and rhs only
     // ---- base.min_norm_solution: u* = G^T (G G^T)^-1 rhs, n from the sign reference
     static const double e_ref[6] = {-1.0, 1.0, -1.0, 1.0, -1.0, 1.0};
     double GGt[5][5], Lc[5][5], b[5][2], yv[5][2], xv[5][2];
@@ -436,7 +534,181 @@ class Kane {
   }
 };
 
+/// The plant of kind "minimal": pusupu.simulation.plants.MinimalPlant (kane="core"), its
+/// operations in the same order on the same Kane terms. The state is the pose x and its rates;
+/// the engine's tree vectors carry what the loop reads: the sliders at the slider indices and
+/// the middle branch's joints (its closed-form inverse kinematics) at theirs. The slider
+/// forces arrive in tau at the slider indices, a wrench's J_P^T w at the middle branch's v
+/// indices (platform_wrench_torques writes both).
+class MinimalPlant final : public pusupu::Plant {
+ public:
+  explicit MinimalPlant(nb::handle plant)
+      : kane_obj_(pusupu::object(plant, "kane")), kane_(nb::cast<const Kane *>(kane_obj_)) {
+    const auto sq = pusupu::array<int64_t>(plant, "slider_q", 6),
+               sv = pusupu::array<int64_t>(plant, "slider_v", 6),
+               mq = pusupu::array<int64_t>(plant, "middle_q", 5),
+               mv = pusupu::array<int64_t>(plant, "middle_v", 5);
+    std::copy_n(sq.data(), 6, sq_), std::copy_n(sv.data(), 6, sv_);
+    std::copy_n(mq.data(), 5, mq_), std::copy_n(mv.data(), 5, mv_);
+    const auto arm = pusupu::array<double>(plant, "armature");
+    nv_ = int(arm.size());
+    arm_.assign(arm.data(), arm.data() + nv_);
+    for (int i = 0; i < 6; ++i)
+      if (sq_[i] < 0 || sq_[i] >= nv_ || sv_[i] < 0 || sv_[i] >= nv_)
+        throw std::invalid_argument("MinimalPlant: slider index out of the tree");
+    for (int i = 0; i < 5; ++i)
+      if (mq_[i] < 0 || mq_[i] >= nv_ || mv_[i] < 0 || mv_[i] >= nv_)
+        throw std::invalid_argument("MinimalPlant: middle-branch index out of the tree");
+    tool_ = pusupu::scalar<double>(plant, "tool_mass");
+    gravity_ = pusupu::scalar<double>(plant, "gravity");
+    std::copy_n(pusupu::array<double>(plant, "pose0", 5).data(), 5, x_);
+    std::fill_n(xd_, 5, 0.0);  // every built scenario starts at rest (core_scenario checks)
+    zero_ = Eigen::VectorXd::Zero(nv_);
+    evaluate();
+  }
+
+  int nq() const override { return nv_; }
+  int nv() const override { return nv_; }
+  /// Nothing to solve: the state's terms are evaluated when it is reached.
+  const Eigen::VectorXd &accelerations(const Eigen::VectorXd &, const Eigen::VectorXd &,
+                                       const Eigen::VectorXd &) override {
+    return zero_;
+  }
+  double closure_gap() const override { return 0.0; }  // closed by construction
+  void set_armature(int i, double value) override { arm_[size_t(i)] = value; }
+
+  /// MinimalPlant._wrench_forces: J_P^T w = F'(x, x', 0) - F'(x, x', 0; w), at the middle
+  /// branch's v indices; the slider entries zero (the engine adds the slider forces).
+  void platform_wrench_torques(const Eigen::VectorXd &, const double w[6],
+                               Eigen::VectorXd &tau) override {
+    tau.setZero();
+    if (failed_) return;
+    double G[30], rhs[5];
+    kane_->terms(x_, xd_, kZero, w, w + 3, G, rhs, nullptr, nullptr, nullptr);
+    for (int j = 0; j < 5; ++j) tau[mv_[j]] = b_[j] - rhs[j];
+  }
+
+  /// MinimalPlant.step: (M + J^T A J + m E) x'' = J^T u - bias(A) + J_P^T w, by Cholesky;
+  /// x' += dt x'', x += dt x'.
+  void advance(Eigen::VectorXd &q, Eigen::VectorXd &v, const Eigen::VectorXd &tau,
+               double dt) override {
+    if (!failed_) {
+      double a[6], force[6], A[5][5], L[5][5], r[5], y[5], xdd[5];
+      for (int k = 0; k < 6; ++k) force[k] = tau[sv_[k]], a[k] = arm_[size_t(sv_[k])];
+      for (int i = 0; i < 5; ++i)  // mass_matrix(a)
+        for (int j = 0; j < 5; ++j) {
+          double t = 0.0;
+          for (int k = 0; k < 6; ++k) t += J_[k][i] * (a[k] * J_[k][j]);
+          A[i][j] = M_[i][j] + t;
+        }
+      for (int i = 0; i < 3; ++i) A[i][i] += tool_;
+      for (int j = 0; j < 5; ++j) {  // J^T force - bias(a) + J_P^T w
+        double h = 0.0, f = 0.0;
+        for (int k = 0; k < 6; ++k) h += J_[k][j] * (a[k] * jd_[k]);
+        h = b_[j] + h;
+        if (j == 2) h += tool_ * gravity_;
+        for (int k = 0; k < 6; ++k) f += J_[k][j] * force[k];
+        r[j] = (f - h) + tau[mv_[j]];
+      }
+      cholesky<5>(A, L);  // NaN on a bad pivot: the state goes NaN, the loop stops
+      for (int i = 0; i < 5; ++i) {
+        double t = r[i];
+        for (int k = 0; k < i; ++k) t -= L[i][k] * y[k];
+        y[i] = t / L[i][i];
+      }
+      for (int i = 4; i >= 0; --i) {
+        double t = y[i];
+        for (int k = i + 1; k < 5; ++k) t -= L[k][i] * xdd[k];
+        xdd[i] = t / L[i][i];
+      }
+      for (int j = 0; j < 5; ++j) xd_[j] = xd_[j] + dt * xdd[j];
+      for (int j = 0; j < 5; ++j) x_[j] = x_[j] + dt * xd_[j];
+      evaluate();
+    }
+    write(q, v);
+  }
+
+ private:
+  static constexpr double kZero[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+
+  /// MinimalPlant._evaluate: sliders, J_s, Jdot_s x', M and b at (x, x').
+  void evaluate() {
+    if (!(x_[2] < 0.0)) return fail();
+    double G[30], rhs[6][5];
+    kane_->unit_terms(x_, xd_, G, rhs, s_, sd_, jd_);
+    for (int j = 0; j < 5; ++j)
+      for (int i = 0; i < 6; ++i) J_[i][j] = G[6 * j + i];
+    bool finite = true;
+    double Mk[5][5];
+    for (int i = 0; i < 5; ++i) {
+      b_[i] = rhs[0][i];
+      for (int k = 0; k < 5; ++k) Mk[i][k] = rhs[k + 1][i] - rhs[0][i];
+    }
+    for (int i = 0; i < 5; ++i) {
+      finite = finite && std::isfinite(b_[i]);
+      for (int j = 0; j < 5; ++j) {
+        M_[i][j] = 0.5 * (Mk[i][j] + Mk[j][i]);
+        finite = finite && std::isfinite(M_[i][j]);
+      }
+    }
+    for (int i = 0; i < 6; ++i) finite = finite && std::isfinite(s_[i]) && std::isfinite(sd_[i]);
+    if (!finite) fail();
+  }
+
+  void fail() {
+    failed_ = true;
+    std::fill_n(x_, 5, NAN), std::fill_n(xd_, 5, NAN), std::fill_n(s_, 6, NAN);
+    std::fill_n(sd_, 6, NAN);
+  }
+
+  /// The loop's view: sliders and their rates, the middle branch's joints (theta1, theta2,
+  /// d, theta4, theta5) of x, as kinematics.platform_motion computes them.
+  void write(Eigen::VectorXd &q, Eigen::VectorXd &v) const {
+    for (int i = 0; i < 6; ++i) q[sq_[i]] = s_[i], v[sv_[i]] = sd_[i];
+    const double x = x_[0], y = x_[1], z = x_[2], alpha = x_[3], beta = x_[4];
+    const double rho = std::sqrt(y * y + z * z), d = std::sqrt(y * y + z * z + x * x);
+    const double th1 = std::atan2(y, -z), th2 = std::atan2(-x, rho);
+    // R = Rx(alpha) Ry(beta) Rz(gamma), gamma the dependent spin (kinematics._gamma).
+    const double delta = alpha - th1, sb = std::sin(beta), cb = std::cos(beta);
+    const double gamma = -std::atan2(std::sin(delta) * sb, std::cos(delta));
+    const double ca = std::cos(alpha), sa = std::sin(alpha), cg = std::cos(gamma),
+                 sg = std::sin(gamma);
+    const double R[3][3] = {{cb * cg, -cb * sg, sb},
+                            {ca * sg + sa * sb * cg, ca * cg - sa * sb * sg, -sa * cb},
+                            {sa * sg - ca * sb * cg, sa * cg + ca * sb * sg, ca * cb}};
+    // Ry(th4) Rx(th5) = (Rx(th1) Ry(th2))^T R.
+    const double s1 = std::sin(th1), c1 = std::cos(th1), s2 = std::sin(th2), c2 = std::cos(th2);
+    const double U[3][3] = {{c2, 0.0, s2}, {s1 * s2, c1, -s1 * c2}, {-c1 * s2, s1, c1 * c2}};
+    auto Mij = [&](int i, int j) {
+      return U[0][i] * R[0][j] + U[1][i] * R[1][j] + U[2][i] * R[2][j];
+    };
+    const double th4 = std::atan2(-Mij(2, 0), Mij(0, 0));
+    const double th5 = std::atan2(-Mij(1, 2), Mij(1, 1));
+    const double joints[5] = {th1, th2, d, th4, th5};
+    for (int j = 0; j < 5; ++j) q[mq_[j]] = failed_ ? NAN : joints[j];
+  }
+
+  nb::object kane_obj_;  // keeps the Kane alive for the run
+  const Kane *kane_;
+  int nv_ = 0;
+  int64_t sq_[6], sv_[6], mq_[5], mv_[5];
+  std::vector<double> arm_;
+  double tool_ = 0.0, gravity_ = 0.0;
+  double x_[5], xd_[5], M_[5][5], b_[5], J_[6][5], jd_[6], s_[6], sd_[6];
+  bool failed_ = false;
+  Eigen::VectorXd zero_;
+};
+
 }  // namespace
+
+namespace pusupu {
+std::unique_ptr<Plant> make_minimal_plant(nb::handle plant) {  // plant.cpp's kind table
+  if (scalar<std::string>(plant, "kind") != "minimal")
+    throw std::invalid_argument("MinimalPlant: a CorePlant of kind '" +
+                                scalar<std::string>(plant, "kind") + "'");
+  return std::make_unique<MinimalPlant>(plant);
+}
+}  // namespace pusupu
 
 void bind_kane(nb::module_ &m) {
   nb::class_<Kane>(m, "Kane", "Kane's-method inverse dynamics (pusupu.dynamics.KaneModel).")

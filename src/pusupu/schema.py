@@ -365,7 +365,8 @@ SETTINGS: dict[str, Option] = options_table(
     Option("force_gain_scale", float, 1.0, "-", "factor on both branch-6 force-PI gains K_P, "
            "K_I (e.g. 388: gains in A/N read as N/N)", minimum=0.0, strict=True),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
-           "dynamics or MuJoCo's soft closures (Python engine; mujoco extra)", choices=PLANTS),
+           "dynamics, the pose in minimal coordinates with Kane's terms or "
+           "MuJoCo's soft closures (MuJoCo: Python engine; mujoco extra)", choices=PLANTS),
 )
 
 #: A Dask scheduler address (``pusupu sweep --scheduler``): scheme://host:port, port 1-65535.

@@ -132,8 +132,10 @@ class SimulationSettings:
         force_gain_scale: Factor on both gains of the branch-6 force PI [-] (the calibration
             study's "gain units" hypothesis: 388 N/A reads gains meant in A/N as N/N).
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
-            both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python engine only,
-            needs the ``mujoco`` extra). Controllers, theory and models are the same.
+            both engines), ``"minimal"`` (the pose and its rates, Kane's terms, no closures to
+            solve; both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python
+            engine only, needs the ``mujoco`` extra). Controllers, theory and models are the
+            same.
     """
 
     controller: str = _declared("controller")
