@@ -5,6 +5,10 @@
   on the ``hold`` path the sliders carry the extra weight (the sum of the six vertical force
   components rises by the extra weight), while the theory forces stay the model's.
 * ``force_gain_scale``: the same run as the robot with both force gains scaled by hand.
+* H1b's ``theory_*`` settings: F* moved by the slider weight of Kane's model with a massless
+  slider at rest, by the rotor inertia times the sliders' accelerations (the reflected inertia
+  from the motor's J and lead), and by c n; the plant's branches 1-5 do not notice F*, branch 6
+  tracks the moved reference.
 * ``--settings FILE``: a file written from settings reads back as the same settings; flags given
   override it; a bad file is a named error.
 """
@@ -132,3 +136,49 @@ def test_compare_and_simulate_read_the_file_and_flags_win(tmp_path, capsys):
     assert main(["simulate", "--settings", str(path), "--controller", "force-pi", "--json",
                  "--no-progress"]) == 0
     assert "E" in json.loads(capsys.readouterr().out)
+
+
+def _kane_static(robot: Robot, pose: np.ndarray) -> np.ndarray:
+    from pusupu.dynamics import KaneModel
+
+    zero = np.zeros(5)
+    return KaneModel(robot).inverse_dynamics(pose, zero, zero).forces
+
+
+def test_the_slider_weight_share_is_kane_with_lighter_sliders(robot):
+    """At rest, F* without the slider weight is Kane's model of sliders with no mass."""
+    base = SimulationSettings(controller="force-pi", trajectory="hold", duration=0.05)
+    booked = simulate(robot, dataclasses.replace(base, theory_slider_weight_share=1.0))
+    p = robot.params
+    light = Robot.from_params(dataclasses.replace(
+        p, inertia=dataclasses.replace(p.inertia, slider_mass=0.0)))
+    np.testing.assert_allclose(booked.forces_theory[0],
+                               _kane_static(light, booked.pose_desired[0]).reshape(6), atol=1e-9)
+
+
+def test_the_rotor_share_adds_the_reflected_inertia_times_the_slider_acceleration(robot):
+    base = SimulationSettings(controller="force-pi", duration=1.0)
+    nominal = simulate(robot, base)
+    booked = simulate(robot, dataclasses.replace(base, theory_rotor_share=0.5))
+    m = robot.params.motor
+    reflected = m.rotor_inertia * (2.0 * np.pi / m.screw_lead) ** 2
+    t, s = nominal.t, nominal.slider_ref
+    acc = np.gradient(np.gradient(s, t, axis=0), t, axis=0)
+    got = booked.forces_theory - nominal.forces_theory
+    inner = slice(5, -5)  # the finite differences' ends are one-sided
+    np.testing.assert_allclose(got[inner], 0.5 * reflected * acc[inner],
+                               atol=2e-3 * np.abs(got).max())
+
+
+def test_an_internal_offset_moves_f_star_along_n_only(robot):
+    """F* + c n: the platform wrench J^T F* is unchanged; branch 6 tracks the new reference."""
+    base = SimulationSettings(controller="force-pi", trajectory="hold", duration=2.0)
+    nominal = simulate(robot, base)
+    booked = simulate(robot, dataclasses.replace(base, theory_internal_force=20.0))
+    step = booked.forces_theory - nominal.forces_theory
+    np.testing.assert_allclose(np.linalg.norm(step, axis=1), 20.0, rtol=1e-12)
+    J = robot.jacobian(nominal.pose_desired[0])  # slider rates per task rate: J^T F the wrench
+    np.testing.assert_allclose(J.T @ step[0], 0.0, atol=1e-9)
+    # The force loop follows the moved reference: branch 6's force at the end near F*6.
+    assert abs(booked.forces_actual[-1, 5] - booked.forces_theory[-1, 5]) < 0.1 * abs(step[0, 5])
+    assert abs(nominal.forces_actual[-1, 5] - booked.forces_actual[-1, 5]) > 0.5 * abs(step[0, 5])

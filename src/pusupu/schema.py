@@ -364,6 +364,15 @@ SETTINGS: dict[str, Option] = options_table(
            "plant only (the controllers keep the model's)", minimum=0.0, strict=True),
     Option("force_gain_scale", float, 1.0, "-", "factor on both branch-6 force-PI gains K_P, "
            "K_I (e.g. 388: gains in A/N read as N/N)", minimum=0.0, strict=True),
+    Option("theory_rotor_share", float, 0.0, "-", "share of the motors' reflected rotor "
+           "inertia booked in the theory forces F* (F* + share J (2 pi/lead)^2 s''_ref; the "
+           "branch-6 reference and Table 1's E use F*)", minimum=0.0, maximum=1.0),
+    Option("theory_slider_weight_share", float, 0.0, "-", "share of the sliders' weight left "
+           "out of the theory forces F* (F* - share m_H g on every rail; the branch-6 "
+           "reference and Table 1's E use F*)", minimum=-1.0, maximum=1.0),
+    Option("theory_internal_force", float, 0.0, "N", "internal force added to the theory "
+           "forces F* along n (F* + c n: every other distribution of the same wrench; the "
+           "branch-6 reference and Table 1's E use F*)"),
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics, the pose in minimal coordinates with Kane's terms or "
            "MuJoCo's soft closures (MuJoCo: Python engine; mujoco extra)", choices=PLANTS),

@@ -8,6 +8,9 @@ re-runs through ``pusupu compare --settings FILE``), searched between the bounds
 
 ==== ============================================= =============================================
 H1   sensor bias and gain (branch-6 force sensor)  ``sensor_bias`` [N], ``sensor_gain`` [-]
+H1b  the reference booked differently: the       ``theory_rotor_share`` [-],
+     rotor inertia in F*, the slider weight not,    ``theory_slider_weight_share`` [-],
+     a distribution other than min-norm             ``theory_internal_force`` [N]
 H2   plant masses differ from the model's (CAD)    ``plant_link_mass_scale``,
                                                    ``plant_platform_mass_scale`` [-]
 H3   slider friction the model lacks               ``friction_coulomb`` [N],
@@ -21,9 +24,10 @@ H6   assembly errors of the plant                  ``assembly_error`` size [m] (
 S    the path's speed (Fig. 12's 1.5 mm bounds it) ``speed_scale`` [-] (log)
 ==== ============================================= =============================================
 
-Not built: the issue's H1b (a reference booked differently: slider weight or rotor inertia in
-F*, a force distribution other than min-norm) needs the theory force to differ from the model the
-controllers use, which no setting expresses today (docs/calibration.md).
+H1b changes only F* (branch 6's force reference and what E is measured against), not the
+plant, the T–S model or the servos. Any force distribution of the same platform wrench differs
+from the minimum-norm one only along the internal-force direction n, so a constant internal
+force c n stands for "a distribution other than min-norm".
 """
 
 from __future__ import annotations
@@ -83,6 +87,10 @@ class Hypothesis:
 HYPOTHESES: dict[str, Hypothesis] = {h.key: h for h in (
     Hypothesis("H1", "branch-6 force sensor bias and gain",
                (Parameter("sensor_bias", -60.0, 60.0), Parameter("sensor_gain", 0.5, 2.0))),
+    Hypothesis("H1b", "the theory force booked differently (rotor inertia, slider weight)",
+               (Parameter("theory_rotor_share", 0.0, 1.0),
+                Parameter("theory_slider_weight_share", -1.0, 1.0),
+                Parameter("theory_internal_force", -60.0, 60.0))),
     Hypothesis("H2", "plant masses differ from the model's",
                (Parameter("plant_link_mass_scale", 0.5, 2.0),
                 Parameter("plant_platform_mass_scale", 0.5, 2.0))),

@@ -434,6 +434,25 @@ def _wrench(s: SimulationSettings, t: np.ndarray) -> np.ndarray | None:
     return w
 
 
+def _booked_theory(robot: Robot, forces: np.ndarray, direction: np.ndarray,
+                   slider_acc: np.ndarray, s: SimulationSettings) -> np.ndarray:
+    """The theory forces F* as the settings book them (H1b of docs/calibration.md) [N].
+
+    Kane's minimum-norm forces ``forces`` (n, 6) [N], plus ``theory_rotor_share`` times the
+    reflected rotor inertia [kg] times the sliders' desired accelerations ``slider_acc``
+    [m/s^2], minus ``theory_slider_weight_share`` times the slider weight m_H g [N] (the rails
+    are vertical, forces positive up), plus ``theory_internal_force`` [N] times the unit
+    internal-force direction ``direction`` (n, 6). The same array when all three are 0.
+    """
+    if (s.theory_rotor_share == 0.0 and s.theory_slider_weight_share == 0.0
+            and s.theory_internal_force == 0.0):
+        return forces
+    p = robot.params
+    weight = p.inertia.slider_mass * p.inertia.gravity
+    return (forces + s.theory_rotor_share * p.motor.reflected_inertia * slider_acc
+            - s.theory_slider_weight_share * weight + s.theory_internal_force * direction)
+
+
 def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
                    branch6_model: Feedback | TSFuzzyModel | None = None, *,
                    plant_robot: Robot | None = None) -> Scenario:
@@ -485,6 +504,7 @@ def build_scenario(robot: Robot, settings: SimulationSettings | None = None,
     pose_d = motion.pose
     F_theory, n_theory = motion.forces, motion.internal_direction
     s_ref, v_ref, a_ref = motion.sliders, motion.slider_rates, motion.slider_accelerations
+    F_theory = _booked_theory(robot, F_theory, n_theory, a_ref, s)
     _check_speed(robot, v_ref, dt, s)
     inertia_ff = (motor.reflected_inertia * a_ref[:, 5] if s.inertia_feedforward
                   else np.zeros(n_steps + 1))

@@ -13,7 +13,8 @@ from ..schema import SETTINGS
 
 #: Fields a settings table written before they existed may lack (their defaults are neutral).
 ADDED_LATER = ("assembly_error", "sensor_gain", "plant_link_mass_scale",
-               "plant_platform_mass_scale", "force_gain_scale", "smith_filter")
+               "plant_platform_mass_scale", "force_gain_scale", "smith_filter",
+               "theory_rotor_share", "theory_slider_weight_share", "theory_internal_force")
 #: Most control steps per recorded sample (beyond it a run records next to nothing).
 MAX_RECORD_RATIO = 1e9
 
@@ -131,6 +132,19 @@ class SimulationSettings:
             only [-].
         force_gain_scale: Factor on both gains of the branch-6 force PI [-] (the calibration
             study's "gain units" hypothesis: 388 N/A reads gains meant in A/N as N/N).
+        theory_rotor_share: Share of the motors' reflected rotor inertia
+            J (2 pi/l)^2 booked in the theory forces [-] (0..1): F* gains
+            ``share`` J (2 pi/l)^2 s''_ref on every branch (the calibration study's H1b, "the
+            reference booked differently"). F* is branch 6's force reference and what Table
+            1's E is measured against; the plant, the T–S model and the servos are unchanged.
+        theory_slider_weight_share: Share of the sliders' weight m_H g left out of the theory
+            forces [-] (-1..1): F* loses ``share`` m_H g on every (vertical) rail (H1b's
+            other family). As above, only F* changes.
+        theory_internal_force: Internal force c added to the theory forces along the unit
+            internal-force direction n [N]: F* + c n. Every force distribution of the same
+            platform wrench differs from the minimum-norm one by such a term (the null space
+            of J^T is n's line), so a constant c stands for "a distribution other than
+            min-norm" (H1b's third family). Only F* changes.
         plant: The simulated mechanism: ``"pinocchio"`` (constrained dynamics, the reference;
             both engines), ``"minimal"`` (the pose and its rates, Kane's terms, no closures to
             solve; both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python
@@ -181,6 +195,9 @@ class SimulationSettings:
     plant_link_mass_scale: float = _declared("plant_link_mass_scale")
     plant_platform_mass_scale: float = _declared("plant_platform_mass_scale")
     force_gain_scale: float = _declared("force_gain_scale")
+    theory_rotor_share: float = _declared("theory_rotor_share")
+    theory_slider_weight_share: float = _declared("theory_slider_weight_share")
+    theory_internal_force: float = _declared("theory_internal_force")
     plant: str = _declared("plant")
 
     def __post_init__(self) -> None:
