@@ -25,7 +25,9 @@ from pusupu.calibration import (
     parse_calibration_spec,
     run_calibration,
 )
+from pusupu.calibration.run import sub_family_starts
 from pusupu.calibration.search import family_seed, search
+from pusupu.calibration.spec import load_calibration_spec
 from pusupu.cli import main
 from pusupu.errors import InputError
 from pusupu.report.calibration_section import calibration_section, read_calibration
@@ -176,3 +178,37 @@ def test_a_calibration_resumes_without_recomputing_and_its_rows_re_run(tiny, cap
     table = json.loads(capsys.readouterr().out)["table1"]
     np.testing.assert_allclose(table["E_T"], fit.distance.E_T, rtol=0, atol=1e-9)
     np.testing.assert_allclose(table["E_P"], fit.distance.E_P, rtol=0, atol=1e-9)
+
+
+NESTED = """
+[calibration]
+name = "nested"
+hypotheses = ["H4", "S"]
+combinations = [["H4", "S"]]
+initial = 2
+rounds = 0
+per_round = 1
+profile_points = 0
+positive_control = false
+[fixed]
+duration = 0.4
+"""
+
+
+def test_a_combination_starts_from_its_sub_families_best_and_is_never_worse(tmp_path):
+    """H4+S's search holds H4's best (speed at its neutral 1) and S's best (no delay)."""
+    spec = tmp_path / "nested.toml"
+    spec.write_text(NESTED, encoding="utf-8")
+    result = run_calibration(spec, out=tmp_path / "out", serial=True, progress=False,
+                             figure=False)
+    h4, s, both = result.fits
+    assert both.distance.objective <= min(h4.distance.objective, s.distance.objective) + 1e-12
+    # The start points are exactly the sub-families' best points, mapped into H4+S's cube.
+    fam = load_calibration_spec(spec).families
+    starts = sub_family_starts(fam[2], [(fam[0], h4), (fam[1], s)])
+    delay, speed = fam[2].parameters
+    np.testing.assert_allclose(
+        starts, [[delay.coordinate(h4.best["delay"]), speed.coordinate(1.0)],
+                 [delay.coordinate(0.0), speed.coordinate(s.best["speed_scale"])]], rtol=1e-12)
+    # A family is not its own sub-family, and one with other fixed settings is none.
+    assert sub_family_starts(fam[0], [(fam[0], h4)]).shape == (0, 1)

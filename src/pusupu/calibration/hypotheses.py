@@ -58,6 +58,13 @@ class Parameter:
     high: float
     log: bool = False
 
+    def coordinate(self, value: float) -> float:
+        """The unit-interval coordinate of ``value`` (the inverse of :meth:`value`)."""
+        if self.log:
+            return float((math.log(value) - math.log(self.low))
+                         / (math.log(self.high) - math.log(self.low)))
+        return float((value - self.low) / (self.high - self.low))
+
     def value(self, u: float) -> float:
         """The value at the unit-interval coordinate ``u`` in [0, 1]."""
         if self.log:

@@ -130,7 +130,37 @@ def _seeds(family: Family, spec: CalibrationSpec) -> tuple[int, ...]:
     return spec.seeds if any(p.name == ASSEMBLY_SIZE for p in family.parameters) else (0,)
 
 
-def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path) -> FamilyFit:
+def sub_family_starts(family: Family, fitted: Sequence[tuple[Family, FamilyFit]]
+                      ) -> np.ndarray:
+    """The unit-cube points (m, d) of ``family`` at the best point of each sub-family.
+
+    A fitted family is a sub-family when its parameters are some of ``family``'s and its fixed
+    settings are ``family``'s too; the point takes its best values and holds ``family``'s other
+    parameters at their neutral values (the settings' defaults: a scale of 1, a bias, share or
+    delay of 0), which must lie within their bounds (else that sub-family gives no point).
+    """
+    from ..schema import SETTINGS
+
+    names = [p.name for p in family.parameters]
+    starts = []
+    for sub, fit in fitted:
+        inside = all(p.name in names for p in sub.parameters)
+        same_fixed = all(family.fixed.get(k) == v for k, v in sub.fixed.items())
+        if not inside or not same_fixed or len(sub.parameters) == len(names):
+            continue
+        u = []
+        for p in family.parameters:
+            v = (fit.best[p.name] if p.name in fit.best
+                 else 0.0 if p.name == ASSEMBLY_SIZE else float(SETTINGS[p.name].default))
+            u.append(p.coordinate(v) if (p.low <= v <= p.high and (v > 0 or not p.log))
+                     else np.nan)
+        if all(np.isfinite(u)):
+            starts.append(u)
+    return np.array(starts, dtype=float).reshape(-1, len(names))
+
+
+def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path,
+         start: np.ndarray | None = None) -> FamilyFit:
     seeds = _seeds(family, spec)
     failed = 0
 
@@ -152,7 +182,7 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path) -> 
 
     d = len(family.parameters)
     trace = search(evaluate, d, spec.initial, spec.rounds, spec.per_round,
-                   family_seed(spec.seed, family.name))
+                   family_seed(spec.seed, family.name), start)
     if not np.isfinite(trace.objective[trace.best]):
         raise InputError(f"calibration {family.name}: every one of its {trace.u.shape[0]} "
                          f"points diverged; narrow its [bounds]")
@@ -253,7 +283,10 @@ def run_calibration(spec_path: str | Path, workers: int | None = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     pts = _Points(params, PointStore(out_dir / "points"), workers, scheduler, serial, progress)
     try:
-        fits = tuple(_fit(f, spec, pts, out_dir) for f in spec.families)
+        done: list[tuple[Family, FamilyFit]] = []
+        for f in spec.families:  # each starts also from its fitted sub-families' best points
+            done.append((f, _fit(f, spec, pts, out_dir, sub_family_starts(f, done))))
+        fits = tuple(fit for _, fit in done)
         control = _control(spec, pts) if spec.positive_control else ()
     finally:
         pts.close()

@@ -10,6 +10,11 @@ evaluator, so the points of a batch run in parallel (on the Dask cluster). The d
 by (the spec's seed, CRC-32 of the family's name): two families do not share points by accident,
 and the same spec always asks for the same points.
 
+A family can also be given ``start`` points, evaluated with the initial design: the calibration
+passes the best point of every family fitted before it whose parameters are a subset of its own
+(the others at their neutral values, :func:`pusupu.calibration.run.sub_family_starts`), so that a
+larger family's best is never worse than a sub-family's.
+
 The profile of a parameter is the objective along it, the other parameters at the best point:
 ``profile_points`` values evenly spaced over its range (in its scale).
 """
@@ -53,7 +58,7 @@ def family_seed(seed: int, name: str) -> tuple[int, int]:
 
 
 def search(evaluate: Evaluator, d: int, initial: int, rounds: int, per_round: int,
-           seed: tuple[int, int]) -> SearchTrace:
+           seed: tuple[int, int], start: np.ndarray | None = None) -> SearchTrace:
     """Minimise ``evaluate`` over the unit cube of dimension ``d`` (module doc).
 
     Args:
@@ -63,8 +68,12 @@ def search(evaluate: Evaluator, d: int, initial: int, rounds: int, per_round: in
         rounds: Refinement rounds.
         per_round: Points per round.
         seed: The design seed (:func:`family_seed`).
+        start: Points (m, d) in the unit cube evaluated with the initial design (after it), or
+            ``None``.
     """
     u = _sobol(d, initial, (*seed, 0))
+    if start is not None and len(start):
+        u = np.vstack([u, np.clip(np.asarray(start, dtype=float).reshape(-1, d), 0.0, 1.0)])
     f = np.asarray(evaluate(u), dtype=float)
     for r in range(rounds):
         center = u[int(np.argmin(f))]
