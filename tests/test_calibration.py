@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -26,7 +27,7 @@ from pusupu.calibration import (
     run_calibration,
 )
 from pusupu.calibration.run import sub_family_starts
-from pusupu.calibration.search import family_seed, search
+from pusupu.calibration.search import family_seed, far_alternative, search
 from pusupu.calibration.spec import load_calibration_spec
 from pusupu.cli import main
 from pusupu.errors import InputError
@@ -81,6 +82,33 @@ def test_the_search_finds_a_known_minimum_and_repeats_its_points():
     np.testing.assert_array_equal(again.u, trace.u)
     other = search(f, 2, 16, 4, 8, family_seed(0, "another"))
     assert not np.array_equal(other.u, trace.u)
+
+
+def test_a_second_basin_as_deep_is_found_and_reported_and_a_shallow_one_is_not():
+    a, b = np.array([0.2, 0.2]), np.array([0.8, 0.75])
+
+    def two(depth_b):
+        def f(u):
+            return np.minimum(np.sum((u - a) ** 2, axis=1),
+                              depth_b + np.sum((u - b) ** 2, axis=1))
+        return f
+
+    for depth_b, expect_alternative in ((0.0, True), (1.0, False)):
+        f = two(depth_b)
+        trace = search(f, 2, 16, 4, 8, family_seed(0, "two basins"), basins=2)
+        assert trace.u.shape == (16 + 2 * 4 * 8, 2)
+        best = trace.u[trace.best]
+        k = far_alternative(trace.u, trace.objective, best, float(trace.objective[trace.best]),
+                            0.01)
+        assert (k is not None) == expect_alternative
+        if k is not None:  # one minimum is the best, the alternative lies in the other's bowl
+            near_a = np.linalg.norm(best - a) < 0.05
+            other = b if near_a else a
+            assert near_a or np.linalg.norm(best - b) < 0.05
+            assert np.linalg.norm(trace.u[k] - other) <= 0.1 + 1e-9  # within 0.01 of 0
+    # One zoom only: the first basin's zoom is the same points as with two.
+    one = search(two(0.0), 2, 16, 4, 8, family_seed(0, "two basins"))
+    np.testing.assert_array_equal(one.u, trace.u[:one.u.shape[0]])
 
 
 def _columns(et, ep, slider=1e-3, windows=(2.0, 1.0, 2.0)):
@@ -212,3 +240,14 @@ def test_a_combination_starts_from_its_sub_families_best_and_is_never_worse(tmp_
                  [delay.coordinate(0.0), speed.coordinate(s.best["speed_scale"])]], rtol=1e-12)
     # A family is not its own sub-family, and one with other fixed settings is none.
     assert sub_family_starts(fam[0], [(fam[0], h4)]).shape == (0, 1)
+
+
+def test_a_second_basin_makes_a_family_unidentified_whatever_its_profiles(tiny):
+    _, _, result = tiny
+    fit = result.fits[0]
+    other = dataclasses.replace(fit, alternative=({"sensor_bias": 50.0, "sensor_gain": 0.6},
+                                                  fit.distance.objective + 0.05))
+    assert other.identifiable is False
+    table = dataclasses.replace(result, fits=(other,)).table()
+    assert "another basin: sensor_bias = 50, sensor_gain = 0.6" in table
+    assert other.to_dict()["alternative"]["best"] == {"sensor_bias": 50.0, "sensor_gain": 0.6}

@@ -64,6 +64,10 @@ class FamilyFit:
         failed: Search points whose runs failed (diverged).
         settings_files: The best point's settings files (``pusupu compare --settings``), one
             per assembly-error seed (the row's E is their mean).
+        alternative: A searched point in another basin (more than a quarter of a range away in
+            some parameter) whose objective is within :data:`IDENTIFIED_WITHIN` of the best:
+            its parameters and objective, or ``None``. With one, the family is not identified
+            even where every profile is sharp: the twelve numbers do not tell the two apart.
     """
 
     name: str
@@ -74,13 +78,14 @@ class FamilyFit:
     evaluations: int
     failed: int
     settings_files: tuple[str, ...]
+    alternative: tuple[Mapping[str, float], float] | None = None
 
     @property
     def identifiable(self) -> bool | None:
-        """Every parameter identified (``None`` without profiles)."""
+        """Every parameter identified and no other basin as good (``None`` without profiles)."""
         if not self.profiles:
             return None
-        return all(p.identified for p in self.profiles)
+        return self.alternative is None and all(p.identified for p in self.profiles)
 
     def to_dict(self) -> dict:
         """JSON-friendly dict."""
@@ -88,7 +93,9 @@ class FamilyFit:
                 **self.distance.to_dict(), "identifiable": self.identifiable,
                 "profiles": {p.name: p.to_dict() for p in self.profiles},
                 "evaluations": self.evaluations, "failed": self.failed,
-                "settings_files": list(self.settings_files)}
+                "settings_files": list(self.settings_files),
+                "alternative": None if self.alternative is None else
+                {"best": dict(self.alternative[0]), "objective": self.alternative[1]}}
 
 
 @dataclass(frozen=True)
@@ -169,7 +176,12 @@ class CalibrationResult:
             ident = {None: "not profiled", True: "yes", False: "no"}[f.identifiable]
             if f.identifiable is False:
                 flat = [p.name for p in f.profiles if not p.identified]
-                ident = f"no (flat: {', '.join(flat)})"
+                why = [f"flat: {', '.join(flat)}"] if flat else []
+                if f.alternative is not None:
+                    other = ", ".join(f"{k} = {v:.4g}" for k, v in f.alternative[0].items())
+                    why.append(f"another basin: {other}, objective "
+                               f"{f.alternative[1]:.3f}")
+                ident = f"no ({'; '.join(why)})"
             d = f.distance
             lines.append(f"| {f.name}: {f.title} | {d.residual:.3f} | {params} | "
                          f"{'yes' if d.fig12_holds else 'no'} "

@@ -43,8 +43,8 @@ from ..sweep import (
 )
 from .hypotheses import ASSEMBLY_SIZE, Parameter
 from .objective import average_columns, distance
-from .result import CalibrationResult, ControlRow, FamilyFit, Profile
-from .search import family_seed, profile_coordinates, search
+from .result import IDENTIFIED_WITHIN, CalibrationResult, ControlRow, FamilyFit, Profile
+from .search import family_seed, far_alternative, profile_coordinates, search
 from .spec import CalibrationSpec, Family, load_calibration_spec
 
 #: The positive control's conditions: name -> (settings, position-loop gain [1/s] or None).
@@ -182,7 +182,7 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path,
 
     d = len(family.parameters)
     trace = search(evaluate, d, spec.initial, spec.rounds, spec.per_round,
-                   family_seed(spec.seed, family.name), start)
+                   family_seed(spec.seed, family.name), start, spec.basins)
     if not np.isfinite(trace.objective[trace.best]):
         raise InputError(f"calibration {family.name}: every one of its {trace.u.shape[0]} "
                          f"points diverged; narrow its [bounds]")
@@ -206,6 +206,9 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path,
         if better is None:
             break
         best_u, best_f = better
+    alt = far_alternative(trace.u, trace.objective, best_u, best_f, IDENTIFIED_WITHIN)
+    alternative = None if alt is None else (_values(family.parameters, trace.u[alt]),
+                                            float(trace.objective[alt]))
     best = _values(family.parameters, best_u)
     res = pts.results([pts.point(_settings(family, best, s)) for s in seeds])
     dist = distance(average_columns([r.metrics for r in res]), spec.slider_error_bound)
@@ -225,7 +228,7 @@ def _fit(family: Family, spec: CalibrationSpec, pts: _Points, out_dir: Path,
         files.append(str(path))
     return FamilyFit(name=family.name, title=family.title, best=best, distance=dist,
                      profiles=tuple(profiles), evaluations=evaluations,
-                     failed=failed, settings_files=tuple(files))
+                     failed=failed, settings_files=tuple(files), alternative=alternative)
 
 
 def _control(spec: CalibrationSpec, pts: _Points) -> tuple[ControlRow, ...]:

@@ -10,6 +10,7 @@ A SPEC is a TOML file (``examples/calibration.toml``)::
     initial = 16                    # scrambled Sobol points per family
     rounds = 3                      # refinement rounds around the best point
     per_round = 8                   # points per round
+    basins = 2                      # zooms: around the best, and a second basin's best
     profile_points = 7              # points of each parameter's residual profile
     seed = 0                        # seed of the Sobol designs
     slider_error_bound = 1.5e-3     # Fig. 12 [m]
@@ -49,8 +50,9 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 _KEYS = {"name", "hypotheses", "combinations", "seeds", "initial", "rounds", "per_round",
-         "profile_points", "seed", "slider_error_bound", "positive_control", "out", "params"}
-_INTS = {"initial": (2, 4096), "rounds": (0, 50), "per_round": (1, 4096),
+         "basins", "profile_points", "seed", "slider_error_bound", "positive_control", "out",
+         "params"}
+_INTS = {"initial": (2, 4096), "rounds": (0, 50), "per_round": (1, 4096), "basins": (1, 2),
          "profile_points": (0, 101), "seed": (0, 2**32 - 1)}
 
 
@@ -87,6 +89,8 @@ class CalibrationSpec:
         initial: Sobol points per family.
         rounds: Refinement rounds.
         per_round: Points per refinement round.
+        basins: Zooms per family: 1 (around the best point), or 2 (also around the best
+            initial point a quarter of a range away; :func:`pusupu.calibration.search.search`).
         profile_points: Points per parameter profile (0: none).
         seed: Seed of the designs.
         slider_error_bound: Fig. 12's bound on the slider error [m].
@@ -103,6 +107,7 @@ class CalibrationSpec:
     initial: int = 16
     rounds: int = 3
     per_round: int = 8
+    basins: int = 2
     profile_points: int = 7
     seed: int = 0
     slider_error_bound: float = 1.5e-3
