@@ -8,9 +8,9 @@ re-runs through ``pusupu compare --settings FILE``), searched between the bounds
 
 ==== ============================================= =============================================
 H1   sensor bias and gain (branch-6 force sensor)  ``sensor_bias`` [N], ``sensor_gain`` [-]
-H1b  the reference booked differently: the       ``theory_rotor_share`` [-],
-     rotor inertia in F*, the slider weight not,    ``theory_slider_weight_share`` [-],
-     a distribution other than min-norm             ``theory_internal_force`` [N]
+H1b  the reference booked differently: the         ``theory_rotor_share`` [-],
+     rotor inertia in F*, the slider weight not,   ``theory_slider_weight_share`` [-],
+     a distribution other than min-norm            ``theory_internal_force`` [N]
 H2   plant masses differ from the model's (CAD)    ``plant_link_mass_scale``,
                                                    ``plant_platform_mass_scale`` [-]
 H3   slider friction the model lacks               ``friction_coulomb`` [N],
