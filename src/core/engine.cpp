@@ -97,6 +97,7 @@ nb::dict run_closed_loop(nb::handle sc) {
   const double fr_viscous = scalar<double>(sc, "friction_viscous");
   const double fr_coulomb = scalar<double>(sc, "friction_coulomb");
   const double fr_speed = scalar<double>(sc, "friction_speed");
+  const SliderFriction friction{fr_viscous, fr_coulomb, fr_speed};
   const bool measure = scalar<bool>(sc, "sensor_read");
   // The slider armature without friction (rotor + the servos' dt G): Plant.armature.
   double base_armature[6] = {0, 0, 0, 0, 0, 0};
@@ -225,6 +226,7 @@ nb::dict run_closed_loop(nb::handle sc) {
         else if (saturation)  // a saturated step's rotor + dt G, else the plant's own again
           for (int i = 0; i < 6; ++i)
             plant->set_armature(int(sv[i]), damping ? rotor + dt * damping[i] : base_armature[i]);
+        plant->hold(f0, G, has_friction ? &friction : nullptr);  // the minimal plant's RK4
         // PinocchioModel.advance: a = constraintDynamics(q, v, tau); v += dt a; q += dt v.
         plant->advance(q, v, tau, dt);
         for (int i = 0; i < 6; ++i) vs_new[i] = v[sv[i]];

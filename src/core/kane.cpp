@@ -537,9 +537,11 @@ class Kane {
 /// The plant of kind "minimal": pusupu.simulation.plants.MinimalPlant (kane="core"), its
 /// operations in the same order on the same Kane terms. The state is the pose x and its rates;
 /// the engine's tree vectors carry what the loop reads: the sliders at the slider indices and
-/// the middle branch's joints (its closed-form inverse kinematics) at theirs. The slider
-/// forces arrive in tau at the slider indices, a wrench's J_P^T w at the middle branch's v
-/// indices (platform_wrench_torques writes both).
+/// the middle branch's joints (its closed-form inverse kinematics) at theirs. Integrator
+/// "euler": the slider forces arrive in tau at the slider indices, a wrench's J_P^T w at the
+/// middle branch's v indices (platform_wrench_torques writes both), the servos' dt G and the
+/// friction's slope on the armature. Integrator "rk4": the step's slider-force law (hold) and
+/// wrench are held and evaluated at each of the four stages, on the physical armature.
 class MinimalPlant final : public pusupu::Plant {
  public:
   explicit MinimalPlant(nb::handle plant)
@@ -561,6 +563,12 @@ class MinimalPlant final : public pusupu::Plant {
         throw std::invalid_argument("MinimalPlant: middle-branch index out of the tree");
     tool_ = pusupu::scalar<double>(plant, "tool_mass");
     gravity_ = pusupu::scalar<double>(plant, "gravity");
+    rotor_ = pusupu::scalar<double>(plant, "rotor_inertia");
+    const std::string integrator = pusupu::scalar<std::string>(plant, "integrator");
+    if (integrator != "euler" && integrator != "rk4")
+      throw std::invalid_argument("MinimalPlant: integrator 'euler' or 'rk4' expected, got '" +
+                                  integrator + "'");
+    rk4_ = integrator == "rk4";
     std::copy_n(pusupu::array<double>(plant, "pose0", 5).data(), 5, x_);
     std::fill_n(xd_, 5, 0.0);  // every built scenario starts at rest (core_scenario checks)
     zero_ = Eigen::VectorXd::Zero(nv_);
@@ -577,50 +585,37 @@ class MinimalPlant final : public pusupu::Plant {
   double closure_gap() const override { return 0.0; }  // closed by construction
   void set_armature(int i, double value) override { arm_[size_t(i)] = value; }
 
-  /// MinimalPlant._wrench_forces: J_P^T w = F'(x, x', 0) - F'(x, x', 0; w), at the middle
-  /// branch's v indices; the slider entries zero (the engine adds the slider forces).
+  /// Euler: MinimalPlant._wrench_forces at the middle branch's v indices, the slider entries
+  /// zero (the engine adds the slider forces). RK4: the wrench is kept for the stages.
   void platform_wrench_torques(const Eigen::VectorXd &, const double w[6],
                                Eigen::VectorXd &tau) override {
     tau.setZero();
+    if (rk4_) {
+      std::copy_n(w, 6, wrench_), has_wrench_ = true;
+      return;
+    }
     if (failed_) return;
-    double G[30], rhs[5];
-    kane_->terms(x_, xd_, kZero, w, w + 3, G, rhs, nullptr, nullptr, nullptr);
-    for (int j = 0; j < 5; ++j) tau[mv_[j]] = b_[j] - rhs[j];
+    double f[5];
+    wrench_forces(w, f);
+    for (int j = 0; j < 5; ++j) tau[mv_[j]] = f[j];
   }
 
-  /// MinimalPlant.step: (M + J^T A J + m E) x'' = J^T u - bias(A) + J_P^T w, by Cholesky;
-  /// x' += dt x'', x += dt x'.
+  void hold(const double *f0, const double *G, const pusupu::SliderFriction *friction) override {
+    std::copy_n(f0, 6, f0_), std::copy_n(G, 6, G_);
+    has_friction_ = friction != nullptr;
+    if (friction) friction_ = *friction;
+  }
+
+  /// MinimalPlant.step: Euler, x'' of tau on the armature, x' += dt x'', x += dt x'; or RK4.
   void advance(Eigen::VectorXd &q, Eigen::VectorXd &v, const Eigen::VectorXd &tau,
                double dt) override {
-    if (!failed_) {
-      double a[6], force[6], A[5][5], L[5][5], r[5], y[5], xdd[5];
+    if (!failed_ && rk4_) {
+      rk4(dt);
+    } else if (!failed_) {
+      double a[6], force[6], extra[5], xdd[5];
       for (int k = 0; k < 6; ++k) force[k] = tau[sv_[k]], a[k] = arm_[size_t(sv_[k])];
-      for (int i = 0; i < 5; ++i)  // mass_matrix(a)
-        for (int j = 0; j < 5; ++j) {
-          double t = 0.0;
-          for (int k = 0; k < 6; ++k) t += J_[k][i] * (a[k] * J_[k][j]);
-          A[i][j] = M_[i][j] + t;
-        }
-      for (int i = 0; i < 3; ++i) A[i][i] += tool_;
-      for (int j = 0; j < 5; ++j) {  // J^T force - bias(a) + J_P^T w
-        double h = 0.0, f = 0.0;
-        for (int k = 0; k < 6; ++k) h += J_[k][j] * (a[k] * jd_[k]);
-        h = b_[j] + h;
-        if (j == 2) h += tool_ * gravity_;
-        for (int k = 0; k < 6; ++k) f += J_[k][j] * force[k];
-        r[j] = (f - h) + tau[mv_[j]];
-      }
-      cholesky<5>(A, L);  // NaN on a bad pivot: the state goes NaN, the loop stops
-      for (int i = 0; i < 5; ++i) {
-        double t = r[i];
-        for (int k = 0; k < i; ++k) t -= L[i][k] * y[k];
-        y[i] = t / L[i][i];
-      }
-      for (int i = 4; i >= 0; --i) {
-        double t = y[i];
-        for (int k = i + 1; k < 5; ++k) t -= L[k][i] * xdd[k];
-        xdd[i] = t / L[i][i];
-      }
+      for (int j = 0; j < 5; ++j) extra[j] = tau[mv_[j]];
+      acceleration(force, a, extra, xdd);
       for (int j = 0; j < 5; ++j) xd_[j] = xd_[j] + dt * xdd[j];
       for (int j = 0; j < 5; ++j) x_[j] = x_[j] + dt * xd_[j];
       evaluate();
@@ -630,6 +625,77 @@ class MinimalPlant final : public pusupu::Plant {
 
  private:
   static constexpr double kZero[5] = {0.0, 0.0, 0.0, 0.0, 0.0};
+
+  /// MinimalPlant._acceleration: (M + J^T A J + m E) x'' = J^T force - bias(a) + extra (the
+  /// wrench's J_P^T w, or zeros) by Cholesky; NaN on a bad pivot (the state goes NaN, the loop
+  /// stops).
+  void acceleration(const double force[6], const double a[6], const double extra[5],
+                    double xdd[5]) const {
+    double A[5][5], L[5][5], r[5], y[5];
+    for (int i = 0; i < 5; ++i)  // mass_matrix(a)
+      for (int j = 0; j < 5; ++j) {
+        double t = 0.0;
+        for (int k = 0; k < 6; ++k) t += J_[k][i] * (a[k] * J_[k][j]);
+        A[i][j] = M_[i][j] + t;
+      }
+    for (int i = 0; i < 3; ++i) A[i][i] += tool_;
+    for (int j = 0; j < 5; ++j) {  // J^T force - bias(a) + J_P^T w
+      double h = 0.0, f = 0.0;
+      for (int k = 0; k < 6; ++k) h += J_[k][j] * (a[k] * jd_[k]);
+      h = b_[j] + h;
+      if (j == 2) h += tool_ * gravity_;
+      for (int k = 0; k < 6; ++k) f += J_[k][j] * force[k];
+      r[j] = (f - h) + extra[j];
+    }
+    cholesky<5>(A, L);
+    for (int i = 0; i < 5; ++i) {
+      double t = r[i];
+      for (int k = 0; k < i; ++k) t -= L[i][k] * y[k];
+      y[i] = t / L[i][i];
+    }
+    for (int i = 4; i >= 0; --i) {
+      double t = y[i];
+      for (int k = i + 1; k < 5; ++k) t -= L[k][i] * xdd[k];
+      xdd[i] = t / L[i][i];
+    }
+  }
+
+  /// MinimalPlant._wrench_forces: J_P^T w = F'(x, x', 0) - F'(x, x', 0; w) (5,) at the state.
+  void wrench_forces(const double w[6], double out[5]) const {
+    double G[30], rhs[5];
+    kane_->terms(x_, xd_, kZero, w, w + 3, G, rhs, nullptr, nullptr, nullptr);
+    for (int j = 0; j < 5; ++j) out[j] = b_[j] - rhs[j];
+  }
+
+  /// MinimalPlant._rk4_step: classical RK4 of (x, x') under the held law f0 - G s' + F_f(s')
+  /// (and wrench), stages at 0, dt/2, dt/2, dt on the physical armature, weights 1, 2, 2, 1 / 6.
+  void rk4(double dt) {
+    const double h[4] = {0.0, 0.5 * dt, 0.5 * dt, dt};
+    double x0[5], v0[5], rate[4][5], acc[4][5], a[6], force[6], extra[5] = {0, 0, 0, 0, 0};
+    std::copy_n(x_, 5, x0), std::copy_n(xd_, 5, v0), std::fill_n(a, 6, rotor_);
+    for (int s = 0; s < 4; ++s) {
+      if (s) {  // the stage's state from the previous stage's slopes
+        for (int j = 0; j < 5; ++j) x_[j] = x0[j] + h[s] * rate[s - 1][j];
+        for (int j = 0; j < 5; ++j) xd_[j] = v0[j] + h[s] * acc[s - 1][j];
+        evaluate();
+        if (failed_) return;
+      }
+      for (int k = 0; k < 6; ++k) force[k] = f0_[k] - G_[k] * sd_[k];
+      if (has_friction_)  // SliderFriction.force
+        for (int k = 0; k < 6; ++k)
+          force[k] += -friction_.viscous * sd_[k] -
+                      friction_.coulomb * std::tanh(sd_[k] / friction_.speed);
+      if (has_wrench_) wrench_forces(wrench_, extra);
+      acceleration(force, a, extra, acc[s]);
+      std::copy_n(xd_, 5, rate[s]);
+    }
+    const double w = dt / 6.0;
+    for (int j = 0; j < 5; ++j)
+      x_[j] = x0[j] + w * (((rate[0][j] + 2.0 * rate[1][j]) + 2.0 * rate[2][j]) + rate[3][j]);
+    for (int j = 0; j < 5; ++j)
+      xd_[j] = v0[j] + w * (((acc[0][j] + 2.0 * acc[1][j]) + 2.0 * acc[2][j]) + acc[3][j]);
+    evaluate();
+  }
 
   /// MinimalPlant._evaluate: sliders, J_s, Jdot_s x', M and b at (x, x').
   void evaluate() {
@@ -693,9 +759,13 @@ class MinimalPlant final : public pusupu::Plant {
   int nv_ = 0;
   int64_t sq_[6], sv_[6], mq_[5], mv_[5];
   std::vector<double> arm_;
-  double tool_ = 0.0, gravity_ = 0.0;
+  double tool_ = 0.0, gravity_ = 0.0, rotor_ = 0.0;
   double x_[5], xd_[5], M_[5][5], b_[5], J_[6][5], jd_[6], s_[6], sd_[6];
-  bool failed_ = false;
+  bool failed_ = false, rk4_ = false;
+  // RK4's held inputs of the step: the slider-force law (hold) and the wrench [N, N m].
+  double f0_[6] = {}, G_[6] = {}, wrench_[6] = {};
+  bool has_friction_ = false, has_wrench_ = false;
+  pusupu::SliderFriction friction_{0.0, 0.0, 1.0};
   Eigen::VectorXd zero_;
 };
 

@@ -10,6 +10,12 @@
 
 namespace pusupu {
 
+/// Slider friction F_f(v) = -c_v v - F_c tanh(v / v_s) [N] at slider velocities v [m/s]
+/// (pusupu.dynamics.SliderFriction).
+struct SliderFriction {
+  double viscous, coulomb, speed;  // c_v [N s/m], F_c [N], v_s [m/s]
+};
+
 /// What the loop asks of a plant (pusupu.dynamics.PinocchioModel's advance and closure_gap).
 class Plant {
  public:
@@ -31,6 +37,11 @@ class Plant {
   /// (PinocchioModel.platform_wrench_torques).
   virtual void platform_wrench_torques(const Eigen::VectorXd &q, const double w[6],
                                        Eigen::VectorXd &tau) = 0;
+  /// This step's slider-force law u(v) = f0 - G v + F_f(v) (f0 [N], G [N s/m], (6,) each;
+  /// `friction` null for none), held over the step, for a plant that evaluates it within the
+  /// step (the minimal plant's RK4). The others take u at the start velocities in tau.
+  virtual void hold(const double * /*f0*/, const double * /*G*/,
+                    const SliderFriction * /*friction*/) {}
   /// One semi-implicit Euler step of the tree state under `tau` (PinocchioModel.advance:
   /// v += dt a(q, v, tau), q += dt v). A plant in other coordinates steps its own state and
   /// writes the sliders (q, v at the slider indices) and the middle branch's joints back.

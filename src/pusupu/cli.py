@@ -340,7 +340,7 @@ def _sim_options(p: argparse.ArgumentParser, controller: bool = True) -> None:
                  "friction_viscous", "friction_coulomb", "friction_speed", "internal_kp",
                  "internal_ki", "saturation", "compliance", "wrench", "wrench_file",
                  "tool_mass", "plant_link_mass_scale", "plant_platform_mass_scale",
-                 "force_gain_scale", "plant"):
+                 "force_gain_scale", "plant", "plant_integrator"):
         _setting(p, name)
     p.add_argument("--engine", default=None, choices=ENGINES,
                    help=f"closed-loop engine (default {DEFAULT_ENGINE} for the pinocchio plant, "

@@ -47,6 +47,11 @@ ENGINES = ("core", "python")
 #: MuJoCo's soft closures (the Python engine only; ``mujoco`` extra).
 PLANTS = ("pinocchio", "minimal", "mujoco")
 
+#: Integrators of the minimal-coordinate plant: semi-implicit Euler with the servos' damping
+#: implicit (the Pinocchio plant's scheme) and classical Runge-Kutta 4 under the step's held
+#: slider-force law (``docs/simulation.md``, "The plant in minimal coordinates").
+PLANT_INTEGRATORS = ("euler", "rk4")
+
 #: Table formats of a sweep.
 TABLE_FORMATS = ("parquet", "csv")
 

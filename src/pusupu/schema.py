@@ -28,6 +28,7 @@ from .options import (
     DELAY_CHANNELS,
     DELAY_INITIAL,
     FORCE_ENTRIES,
+    PLANT_INTEGRATORS,
     PLANTS,
     READINGS,
     TRAJECTORIES,
@@ -367,6 +368,9 @@ SETTINGS: dict[str, Option] = options_table(
     Option("plant", str, "pinocchio", help="the simulated mechanism: Pinocchio's constrained "
            "dynamics, the pose in minimal coordinates with Kane's terms or "
            "MuJoCo's soft closures (MuJoCo: Python engine; mujoco extra)", choices=PLANTS),
+    Option("plant_integrator", str, "euler", help="the minimal plant's integrator: "
+           "semi-implicit Euler (the servo damping implicit) or classical RK4 under the step's "
+           "held slider-force law (plant minimal only)", choices=PLANT_INTEGRATORS),
 )
 
 #: A Dask scheduler address (``pusupu sweep --scheduler``): scheme://host:port, port 1-65535.

@@ -87,6 +87,10 @@ class CorePlant:
         armature: Kind ``"minimal"``: the tree's armature without friction (nv,) [kg].
         tool_mass: Kind ``"minimal"``: point mass at O_B [kg].
         gravity: Kind ``"minimal"``: gravitational acceleration [m/s^2].
+        rotor_inertia: Kind ``"minimal"``: the sliders' physical armature, the reflected rotor
+            inertia [kg] (RK4's; Euler's is ``armature``).
+        integrator: Kind ``"minimal"``: ``"euler"`` or ``"rk4"``
+            (:data:`pusupu.options.PLANT_INTEGRATORS`).
     """
 
     kind: str
@@ -110,6 +114,8 @@ class CorePlant:
     armature: np.ndarray = field(default_factory=lambda: _EMPTY_F)
     tool_mass: float = 0.0
     gravity: float = 0.0
+    rotor_inertia: float = 0.0
+    integrator: str = ""
 
 
 def core_plant(pm: PinocchioModel) -> CorePlant:
@@ -138,12 +144,17 @@ def core_plant(pm: PinocchioModel) -> CorePlant:
         platform_joint_id=int(pm.model.getJointId(PLATFORM_JOINT)))
 
 
-def core_minimal_plant(spec: PlantSpec) -> tuple[CorePlant, np.ndarray]:
+def core_minimal_plant(spec: PlantSpec,
+                       integrator: str = "euler") -> tuple[CorePlant, np.ndarray]:
     """The compiled core's minimal-coordinate plant of a scenario's plant, and its q0.
 
     The terms are those of :class:`~pusupu.simulation.plants.MinimalPlant` with the compiled
     Kane model; q0 is the scenario's with the sliders at that model's inverse kinematics of the
     initial pose, the sliders the Python plant starts from.
+
+    Args:
+        spec: The scenario's plant.
+        integrator: The plant's integrator, ``"euler"`` or ``"rk4"``.
 
     Raises:
         InputError: The plant does not start at rest (the compiled plant starts at rest).
@@ -168,7 +179,8 @@ def core_minimal_plant(spec: PlantSpec) -> tuple[CorePlant, np.ndarray]:
         kane=kane, pose0=_frozen(pose0), slider_q=_frozen(spec.slider_q, np.int64),
         slider_v=_frozen(spec.slider_v, np.int64), middle_q=_frozen(spec.middle_q, np.int64),
         middle_v=_frozen(middle_v, np.int64), armature=_frozen(spec.armature),
-        tool_mass=float(spec.tool_mass), gravity=float(pm.robot.params.inertia.gravity))
+        tool_mass=float(spec.tool_mass), gravity=float(pm.robot.params.inertia.gravity),
+        rotor_inertia=float(spec.rotor_inertia), integrator=integrator)
     return plant, q0
 
 
@@ -427,7 +439,7 @@ def core_scenario(sc: Scenario) -> CoreScenario:
     damping = m.velocity_gain if tr is None else tr.slider_gain(m.velocity_gain)
     q0 = p.q0
     if sc.settings.plant == "minimal":
-        plant, q0 = core_minimal_plant(p)
+        plant, q0 = core_minimal_plant(p, sc.settings.plant_integrator)
     else:
         plant = core_plant(p.model)
     return CoreScenario(

@@ -13,7 +13,7 @@ from ..schema import SETTINGS
 
 #: Fields a settings table written before they existed may lack (their defaults are neutral).
 ADDED_LATER = ("assembly_error", "sensor_gain", "plant_link_mass_scale",
-               "plant_platform_mass_scale", "force_gain_scale", "smith_filter")
+               "plant_platform_mass_scale", "force_gain_scale", "smith_filter", "plant_integrator")
 #: Most control steps per recorded sample (beyond it a run records next to nothing).
 MAX_RECORD_RATIO = 1e9
 
@@ -136,6 +136,13 @@ class SimulationSettings:
             solve; both engines) or ``"mujoco"`` (MuJoCo's soft closures; the Python
             engine only, needs the ``mujoco`` extra). Controllers, theory and models are the
             same.
+        plant_integrator: The minimal plant's integrator: ``"euler"`` (semi-implicit Euler, the
+            servos' damping G and the friction's slope implicit through the armature; the
+            Pinocchio plant's scheme, the default) or ``"rk4"`` (classical fourth-order
+            Runge-Kutta within the control step, the controller's output held and the slider
+            force f0 - G s' + F_f(s') evaluated at each stage; stable up to dt of about 1.4 ms
+            with the paper's servos, docs/simulation.md). Only ``plant = "minimal"`` has it, and
+            ``"rk4"`` excludes ``compliance``.
     """
 
     controller: str = _declared("controller")
@@ -182,6 +189,7 @@ class SimulationSettings:
     plant_platform_mass_scale: float = _declared("plant_platform_mass_scale")
     force_gain_scale: float = _declared("force_gain_scale")
     plant: str = _declared("plant")
+    plant_integrator: str = _declared("plant_integrator")
 
     def __post_init__(self) -> None:
         # Each field by its declaration (type, domain; canonical type: 1 -> 1.0, list -> tuple).
@@ -214,6 +222,16 @@ class SimulationSettings:
         if self.smith and self.delay == 0:
             raise SettingError("smith", "true needs a delay > 0 s (the predictor compensates "
                                "a delay)")
+        if self.plant_integrator != "euler" and self.plant != "minimal":
+            raise SettingError("plant_integrator", f"{self.plant_integrator!r} integrates the "
+                               f"minimal-coordinate plant; plant {self.plant!r} has its own "
+                               f"integrator (use plant = 'minimal')")
+        if self.plant_integrator == "rk4" and self.compliance:
+            raise SettingError("plant_integrator", "'rk4' holds the servos' damping G as a "
+                               "continuous law within the step; the compliant transmission is "
+                               "stepped by the loop's implicit Euler and hands the plant a "
+                               "discrete-time slider gain G_s (k dt + c and m_r / dt in it): use "
+                               "'euler' with compliance")
         if (self.controller == "fuzzy-pi" and self.reading == "model-reference"
                 and self.delay_preview):
             raise SettingError("reading", "'model-reference' takes the T-S estimate on the "

@@ -41,7 +41,8 @@ def make_plant(sc: Scenario, kind: str | None = None, settings=None) -> Plant:
     if kind == "minimal":
         if settings is not None:
             raise InputError("plant 'minimal' takes no plant settings")
-        return MinimalPlant(sc.plant, damping, sc.dt)
+        return MinimalPlant(sc.plant, damping, sc.dt,
+                            integrator=sc.settings.plant_integrator)
     if kind == "mujoco":
         return MujocoLoopPlant(sc.plant, damping, sc.dt, settings)
     raise InputError(f"plant: expected one of {PLANTS}, got {kind!r}")

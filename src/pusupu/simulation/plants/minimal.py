@@ -40,6 +40,8 @@ import numpy as np
 
 from ...description.kinematics import middle_pose
 from ...dynamics.kane import KaneModel
+from ...errors import InputError
+from ...options import PLANT_INTEGRATORS
 from ..scenario import PlantSpec
 
 #: Accelerations of the six Kane evaluations of one step: zero, then each unit task
@@ -63,9 +65,16 @@ class MinimalPlant:
         kane: Kane engine of the dynamics terms: ``"core"`` (the compiled transcription, two
             calls per step) or ``"numpy"`` (the reference twin, ~20x slower); they agree to
             round-off (``tests/test_kane_core.py``, ``tests/test_minimal_plant.py``).
+        integrator: ``"euler"`` (semi-implicit Euler, the default) or ``"rk4"`` (classical
+            Runge-Kutta 4 under the step's held slider-force law; four evaluations of the terms
+            per step), :data:`pusupu.options.PLANT_INTEGRATORS`.
+
+    Raises:
+        InputError: An unknown integrator.
 
     Attributes:
         spec: The plant description.
+        integrator: ``"euler"`` or ``"rk4"``.
         x: Platform pose (5,) [m, rad] of the current state.
         xd: Task rates (5,) [m/s, rad/s].
         failure: Why the state became NaN (``""`` while it is valid).
@@ -73,8 +82,14 @@ class MinimalPlant:
 
     name = "minimal"
 
-    def __init__(self, spec: PlantSpec, damping: np.ndarray, dt: float, kane: str = "core"):
+    def __init__(self, spec: PlantSpec, damping: np.ndarray, dt: float, kane: str = "core",
+                 integrator: str = "euler"):
+        if integrator not in PLANT_INTEGRATORS:
+            raise InputError(f"integrator: expected one of {PLANT_INTEGRATORS}, got "
+                             f"{integrator!r}")
         self.spec = spec
+        self.integrator = integrator
+        self._rk4 = integrator == "rk4"
         pm = spec.model
         self._kane = KaneModel(pm.robot, engine=kane)
         self._core = self._kane._core  # the compiled terms, or None for the numpy twin
@@ -204,7 +219,11 @@ class MinimalPlant:
 
     def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
              wrench: np.ndarray | None = None) -> None:
-        """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature).
+        """One control step under the slider forces ``f0 - G v`` (with friction, ``+ F_f(v)``).
+
+        ``"euler"``: semi-implicit Euler, G and the friction's slope implicit through the
+        armature. ``"rk4"``: classical Runge-Kutta 4 with f0, G and the wrench held over the
+        step and the forces evaluated at each stage's slider velocity.
 
         Args:
             f0: Slider forces at zero new velocity (6,) [N].
@@ -214,14 +233,67 @@ class MinimalPlant:
         """
         if self.failure:
             return
-        dt, sd = self._dt, self._sd
         gain = self._damping if damping is None else damping
+        if self._rk4:
+            self._rk4_step(f0, gain, wrench)
+            return
+        dt, sd = self._dt, self._sd
         arm = self._base if damping is None else self._rotor + dt * damping
         force = f0 - gain * sd
         if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
             ff, slope = self._friction.force_and_slope(sd)
             force = force + ff
             arm = arm + dt * slope
+        xdd = self._acceleration(force, arm, wrench)
+        if xdd is None:
+            return
+        self.xd = self.xd + dt * xdd
+        self.x = self.x + dt * self.xd
+        self._evaluate()
+
+    def _rk4_step(self, f0: np.ndarray, gain: np.ndarray, wrench: np.ndarray | None) -> None:
+        r"""Classical RK4 of :math:`(x, \dot x)` under the held law ``f0 - G s' + F_f(s')``.
+
+        The armature is the physical one (the reflected rotor inertia): G and the friction act
+        explicitly at each stage. Stages at 0, dt/2, dt/2, dt, then the weights 1, 2, 2, 1 / 6.
+        """
+        dt, x0, v0 = self._dt, self.x, self.xd
+        arm = np.full(6, self._rotor)
+        rates: list[np.ndarray] = []
+        accelerations: list[np.ndarray] = []
+        for h in (0.0, 0.5 * dt, 0.5 * dt, dt):
+            if h:  # the stage's state from the previous stage's slopes
+                self.x = x0 + h * rates[-1]
+                self.xd = v0 + h * accelerations[-1]
+                self._evaluate()
+                if self.failure:
+                    return
+            force = f0 - gain * self._sd
+            if self._friction is not None:
+                force = force + self._friction.force(self._sd)
+            xdd = self._acceleration(force, arm, wrench)
+            if xdd is None:
+                return
+            rates.append(self.xd)
+            accelerations.append(xdd)
+        (d1, d2, d3, d4), (a1, a2, a3, a4) = rates, accelerations
+        self.x = x0 + (dt / 6.0) * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+        self.xd = v0 + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        self._evaluate()
+
+    def _acceleration(self, force: np.ndarray, arm: np.ndarray,
+                      wrench: np.ndarray | None) -> np.ndarray | None:
+        """x'' (5,) [m/s^2, rad/s^2] at the evaluated state under slider forces (6,) [N].
+
+        Args:
+            force: Slider forces (6,) [N].
+            arm: Slider armature (6,) [kg].
+            wrench: Platform wrench (6,) [N, N m], or ``None``.
+
+        Returns:
+            The task accelerations, or ``None`` after failing on a mass matrix that is not
+            positive definite.
+        """
         rhs = self._J.T @ force - self.bias(arm)
         if wrench is not None:
             rhs += self._wrench_forces(wrench)
@@ -229,11 +301,8 @@ class MinimalPlant:
             c = np.linalg.cholesky(self.mass_matrix(arm))
         except np.linalg.LinAlgError:
             self._fail(f"pose {_fmt(self.x)}: the mass matrix is not positive definite")
-            return
-        xdd = np.linalg.solve(c.T, np.linalg.solve(c, rhs))
-        self.xd = self.xd + dt * xdd
-        self.x = self.x + dt * self.xd
-        self._evaluate()
+            return None
+        return np.linalg.solve(c.T, np.linalg.solve(c, rhs))
 
     def closure_gap(self) -> float:
         """0 [m]: in minimal coordinates the six loops are closed by construction."""
