@@ -200,6 +200,22 @@ def test_engines_agree_on_the_minimal_plant(robot, case):
         assert a.saturated_steps.sum() > 0
 
 
+#: The minimal plant's RK4 (``plant_integrator="rk4"``): each case that allows it (RK4
+#: excludes compliance); the stages evaluate the held law, friction and wrench.
+RK4_CASES = tuple(case for case in MINIMAL_CASES if "compliance" not in case)
+
+
+@pytest.mark.parametrize("case", RK4_CASES)
+def test_engines_agree_on_the_minimal_plants_rk4(robot, case):
+    """The compiled minimal plant's RK4 runs as the Python one's (REL_TOL)."""
+    plant = PLANT_ROBOTS[case](robot) if case in PLANT_ROBOTS else None
+    a, _ = _both(robot, SimulationSettings(duration=0.6, plant="minimal", plant_integrator="rk4",
+                                           **CASES[case]), plant_robot=plant)
+    assert a.divergence is None and a.t.size == 121
+    if case in PLANT_ROBOTS:
+        assert a.saturated_steps.sum() > 0
+
+
 def test_engines_agree_with_a_plant_model_mismatch(robot):
     """With a 20 % heavier platform in the plant than in the model, the engines agree."""
     _both(robot, SimulationSettings(duration=0.6), plant_robot=_heavy(robot))

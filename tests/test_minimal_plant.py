@@ -17,7 +17,7 @@ import pytest
 
 from pusupu.description.kinematics import middle_pose
 from pusupu.description.robot import Robot
-from pusupu.errors import DivergenceError, InputError
+from pusupu.errors import DivergenceError, InputError, SettingError
 from pusupu.simulation import SimulationSettings, build_scenario, simulate
 from pusupu.simulation.engines import python, resolve_engine
 from pusupu.simulation.plants import MinimalPlant, PinocchioPlant, Plant, make_plant
@@ -30,6 +30,13 @@ WRENCH = (20.0, -10.0, -50.0, 2.0, -1.0, 3.0)
 #: Agreement of the projected tree terms with Kane's, relative to their largest entry: both
 #: are exact, so round-off of sums of ~1e2-sized products (measured 2e-15 on M, 4e-15 on b).
 TERMS_RTOL = 1e-12
+#: RK4's energy residual relative to the run's peak kinetic energy: round-off of energies
+#: summed over 300 steps (measured 8.8e-13 at dt = 1 ms).
+RK4_ENERGY_RTOL = 1e-9
+#: The held-input runs: their length [s], the period at which f0 changes [s] and the dts [s].
+HELD_RUN_S = 0.2
+BLOCK_S = 4e-3
+HELD_DTS = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
 
 
 def _spec(robot, **kw):
@@ -157,8 +164,10 @@ def test_agrees_with_pinocchio_plant(robot, case):
     assert np.abs(ours.closure_residual).max() == 0.0
 
 
-def _energy_run(robot, dt: float, duration: float = 0.3):
+def _energy_run(robot, dt: float, duration: float = 0.3, integrator: str = "euler"):
     """Free-running minimal plant (no servo damping) under varying slider forces.
+
+    The forces are held over each step, so their work over it is exactly f . (s+ - s).
 
     Returns the energy residual max |E_k - E_0 - W_k| [J] (E from Pinocchio's crba and
     potential at the tree state of (x, xd), W the forces' work) and the peak kinetic energy.
@@ -168,7 +177,8 @@ def _energy_run(robot, dt: float, duration: float = 0.3):
     spec = sc.plant
     arm = spec.armature.copy()
     arm[spec.slider_v] = spec.rotor_inertia          # the physical armature, no dt G
-    plant = MinimalPlant(dataclasses.replace(spec, armature=arm), np.zeros(6), dt)
+    plant = MinimalPlant(dataclasses.replace(spec, armature=arm), np.zeros(6), dt,
+                         integrator=integrator)
     pm = spec.model
     pm.set_armature(spec.rotor_inertia)
     f_static = sc.initial_forces
@@ -200,6 +210,125 @@ def test_power_balance_first_order(robot):
     orders = np.log2(np.array(worst[:-1]) / np.array(worst[1:]))
     assert np.all((orders > 0.8) & (orders < 1.3)), (worst, orders)
     assert worst[-1] < 1e-2 * r[-1][1]
+
+
+def test_rk4_power_balance(robot):
+    """RK4 balances the sliders' work to round-off, where Euler's residual is ~1e-2 J at 1 ms."""
+    rk4, peak = _energy_run(robot, 1e-3, integrator="rk4")
+    euler, _ = _energy_run(robot, 1e-3)
+    assert rk4 < RK4_ENERGY_RTOL * peak
+    assert rk4 < 1e-6 * euler, (rk4, euler)
+
+
+def _held_input_run(robot, integrator: str, dt: float) -> np.ndarray:
+    """The final state (x, x') (10,) of a free-running damped plant under a held input.
+
+    The servos' damping G, slider friction and a platform wrench act within the step (RK4
+    evaluates them at each stage); the slider forces f0 change every ``BLOCK_S``, a multiple
+    of every dt, so every dt integrates the same ODE.
+    """
+    sc = build_scenario(robot, SimulationSettings(controller="force-pi", duration=0.01,
+                                                  friction_viscous=20.0, friction_coulomb=5.0),
+                        plant_robot=heavier_plant(robot))
+    spec, gain = sc.plant, sc.actuators.velocity_gain
+    arm = spec.armature.copy()
+    arm[spec.slider_v] = spec.rotor_inertia + dt * gain  # Euler's implicit dt G at this dt
+    plant = MinimalPlant(dataclasses.replace(spec, armature=arm), gain, dt,
+                         integrator=integrator)
+    per = int(round(BLOCK_S / dt))
+    phase = np.arange(6) * 1.1
+    for k in range(int(round(HELD_RUN_S / dt))):
+        t_block = (k // per) * BLOCK_S
+        f0 = (sc.initial_forces + 2000.0 * np.cos(phase)  # [N]
+              + 400.0 * np.sin(2 * np.pi * 5.0 * t_block + phase))
+        plant.step(f0, None, np.asarray(WRENCH))
+    assert plant.finite()
+    return np.concatenate([plant.x, plant.xd])
+
+
+@pytest.mark.parametrize(("integrator", "low", "high"), [("euler", 0.8, 1.3), ("rk4", 3.5, 5.0)])
+def test_self_convergence_order(robot, integrator, low, high):
+    """Halving dt: Euler's self-convergence error halves, RK4's falls ~16x (4th order)."""
+    states = [_held_input_run(robot, integrator, dt) for dt in HELD_DTS]
+    errors = np.array([np.abs(a - b).max() for a, b in zip(states[:-1], states[1:])])
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all((orders > low) & (orders < high)), (errors, orders)
+
+
+def test_rk4_stability_limit(robot):
+    """RK4 is stable below the servo damping's limit dt* = 2.785 / lambda_max, not above.
+
+    lambda_max is the largest rate of the damping M^-1 J^T G J at the start pose (the
+    physical armature) and 2.785 the real-axis bound of RK4's stability polynomial; the closed
+    loop runs at 0.9 dt* and diverges at 1.1 dt*.
+    """
+    sc = build_scenario(robot, SimulationSettings(controller="force-pi", duration=0.01))
+    plant = MinimalPlant(sc.plant, sc.actuators.velocity_gain, sc.dt, integrator="rk4")
+    J, gain = plant._J, sc.actuators.velocity_gain
+    rates = np.linalg.eigvals(np.linalg.solve(plant.mass_matrix(), J.T @ (gain[:, None] * J)))
+    # RK4's R(z) = 1 + z + z^2/2 + z^3/6 + z^4/24 is 1 again where 1 + z/2 + z^2/6 + z^3/24 = 0.
+    roots = np.roots([1 / 24, 1 / 6, 1 / 2, 1])
+    bound = -roots[np.abs(roots.imag) < 1e-12].real[0]
+    limit = bound / rates.real.max()
+    assert 1e-3 < limit < 2e-3  # the default dt is inside it
+    for factor, stable in ((0.9, True), (1.1, False)):
+        dt = factor * limit
+        s = SimulationSettings(controller="force-pi", plant="minimal", plant_integrator="rk4",
+                               dt=dt, record_dt=dt, duration=1000 * dt)
+        if stable:
+            assert simulate(robot, s, engine="core").completed
+        else:
+            with pytest.raises(DivergenceError):
+                simulate(robot, s, engine="core")
+
+
+def test_integrator_refused_off_the_minimal_plant():
+    """plant_integrator other than euler is refused by name on another plant and with springs."""
+    for plant in ("pinocchio", "mujoco"):
+        with pytest.raises(SettingError, match="plant_integrator") as exc:
+            SimulationSettings(plant=plant, plant_integrator="rk4")
+        assert exc.value.field == "plant_integrator"
+    with pytest.raises(SettingError, match="compliance"):
+        SimulationSettings(plant="minimal", plant_integrator="rk4", compliance=True)
+    with pytest.raises(SettingError, match="plant_integrator"):
+        SimulationSettings(plant="minimal", plant_integrator="rk2")
+    assert SimulationSettings().plant_integrator == "euler"
+
+
+def test_integrator_refused_by_the_plant(robot):
+    """MinimalPlant names an unknown integrator."""
+    sc = _spec(robot)
+    with pytest.raises(InputError, match="integrator"):
+        MinimalPlant(sc.plant, sc.actuators.velocity_gain, sc.dt, integrator="rk2")
+
+
+def test_euler_step_is_unchanged(robot):
+    """The default step is semi-implicit Euler of the plant's own terms, bit for bit.
+
+    x'' = (M + J^T A J + m E)^-1 (J^T (f0 - G s') - bias(A) + J_P^T w) with A = rotor + dt G,
+    then x'+ = x' + dt x'', x+ = x + dt x'+: recomputed here from the public terms.
+    """
+    sc = _spec(robot, tool_mass=0.5)
+    spec, gain = sc.plant, sc.actuators.velocity_gain
+    plant = MinimalPlant(spec, gain, sc.dt)
+    assert plant.integrator == "euler"
+    f0 = sc.initial_forces + 30.0
+    for _ in range(3):
+        x, xd, sd, arm = plant.x, plant.xd, plant.slider_velocities(), spec.armature[spec.slider_v]
+        rhs = plant._J.T @ (f0 - gain * sd) - plant.bias(arm) + plant._wrench_forces(
+            np.asarray(WRENCH))
+        c = np.linalg.cholesky(plant.mass_matrix(arm))
+        xdd = np.linalg.solve(c.T, np.linalg.solve(c, rhs))
+        plant.step(f0, None, np.asarray(WRENCH))
+        assert np.array_equal(plant.xd, xd + sc.dt * xdd)
+        assert np.array_equal(plant.x, x + sc.dt * (xd + sc.dt * xdd))
+
+
+def test_settings_without_the_integrator_read_as_euler():
+    """A settings table written before plant_integrator existed reads as the default Euler."""
+    data = SimulationSettings(plant="minimal").to_dict()
+    del data["plant_integrator"]
+    assert SimulationSettings.from_dict(data) == SimulationSettings(plant="minimal")
 
 
 def test_workspace_exit_stops_with_the_state_divergence(robot):
