@@ -250,7 +250,7 @@ def _held_input_run(robot, integrator: str, dt: float) -> np.ndarray:
 def test_self_convergence_order(robot, integrator, low, high):
     """Halving dt: Euler's self-convergence error halves, RK4's falls ~16x (4th order)."""
     states = [_held_input_run(robot, integrator, dt) for dt in HELD_DTS]
-    errors = np.array([np.abs(a - b).max() for a, b in zip(states[:-1], states[1:])])
+    errors = np.array([np.abs(a - b).max() for a, b in zip(states[:-1], states[1:], strict=True)])
     orders = np.log2(errors[:-1] / errors[1:])
     assert np.all((orders > low) & (orders < high)), (errors, orders)
 

@@ -35,6 +35,8 @@ its time counts.
   (``plant="minimal"``, force-PI, the same scenario as ``core_step_us``); ``minimal_over_core``:
   that over the Pinocchio plant's step, the median of per-round ratios measured back to back
   (the minimal run first checked against the reference engine and the Pinocchio plant);
+  ``minimal_rk4_over_euler``: its RK4 step (``plant_integrator="rk4"``, checked against the
+  reference engine) over its Euler step, per-round ratios back to back;
   ``minimal_vs_pinocchio_slider_m`` / ``minimal_vs_pinocchio_force_n``: the two plants' largest
   slider / screw-force difference at dt = 0.125 ms on the agreement study's force-PI scenario
   (:func:`pusupu.studies.plant_agreement.plant_agreement`).
@@ -239,7 +241,10 @@ PLANT_SLIDER_TOL = 1e-6
 
 
 def _minimal(robot, duration: float, rounds: int) -> dict[str, float]:
-    """The compiled minimal plant's step over the Pinocchio plant's; their agreement."""
+    """The compiled minimal plant's step over the Pinocchio plant's, its RK4's over its Euler's.
+
+    Also the minimal plant's agreement with the Pinocchio plant at the finest dt.
+    """
     s = SimulationSettings(controller="force-pi", duration=duration)
     pair = [build_scenario(robot, dataclasses.replace(s, plant=kind))
             for kind in ("pinocchio", "minimal")]
@@ -249,15 +254,23 @@ def _minimal(robot, duration: float, rounds: int) -> dict[str, float]:
         a, b = getattr(ref, name), getattr(got, name)
         assert np.abs(a - b).max() <= ENGINE_TOL * np.abs(a).max(), name
     assert np.abs(got.sliders - core.run(pair[0]).sliders).max() < PLANT_SLIDER_TOL
-    steps, ratios = [], []
-    for _ in range(rounds):  # back to back, so that both see the same machine load
-        t = [core.run_timed(sc)[1] / sc.n_steps for sc in pair]
+    rk4 = build_scenario(robot, dataclasses.replace(s, plant="minimal", plant_integrator="rk4"))
+    ref4, got4 = python.run(rk4), core.run(rk4)
+    assert got4.divergence is None and got4.t.size == ref4.t.size
+    for name in ("pose", "sliders", "forces", "currents"):
+        a, b = getattr(ref4, name), getattr(got4, name)
+        assert np.abs(a - b).max() <= ENGINE_TOL * np.abs(a).max(), name
+    steps, ratios, rk4_ratios = [], [], []
+    for _ in range(rounds):  # back to back, so that all three see the same machine load
+        t = [core.run_timed(sc)[1] / sc.n_steps for sc in (*pair, rk4)]
         steps.append(t[1])
         ratios.append(t[1] / t[0])
+        rk4_ratios.append(t[2] / t[1])
     finest = plant_agreement(robot, controllers=("force-pi",), dts=(1.25e-4,)).rows[0]
     assert finest.completed
     return {"minimal_step_us": 1e6 * float(np.median(steps)),
             "minimal_over_core": float(np.median(ratios)),
+            "minimal_rk4_over_euler": float(np.median(rk4_ratios)),
             "minimal_vs_pinocchio_slider_m": finest.slider_m,
             "minimal_vs_pinocchio_force_n": finest.force_n}
 

@@ -23,9 +23,22 @@ a tool mass m at O_B as :math:`m I_3` on the position block of M and its weight 
 and advances by semi-implicit Euler, :math:`\dot x^+ = \dot x + dt\,\ddot x`,
 :math:`x^+ = x + dt\,\dot x^+`: the same linearly implicit discrete problem as
 :class:`~pusupu.simulation.plants.PinocchioPlant` (``docs/simulation.md`` measures how the two
-converge to each other with dt). The compliant transmission is not the plant's: the loop's
-springs (:class:`~pusupu.actuators.Transmission`) hand the plant slider forces
-:math:`f_0 - G_s v^+` as for a rigid drive. The compiled engine has the same plant
+converge to each other with dt).
+
+With ``integrator="rk4"`` the step is classical Runge-Kutta 4 of :math:`(x, \dot x)` under the
+step's held inputs (zero-order hold of the controller's output): f0, G and the wrench w stay
+constant while the slider force :math:`f_0 - G \dot s + F_f(\dot s)` and :math:`J_P^T(x) w`
+are evaluated at each of the four stages, at the stage's own slider velocity (the servos'
+velocity feedback is continuous in the plant). The implicit :math:`dt\,G` and
+:math:`dt\,s(v)` leave the armature, which is the reflected rotor inertia alone. Explicit in
+the servos' stiff damping, RK4 is stable while dt times the damping's fastest rate (the
+largest eigenvalue of :math:`M^{-1} J_s^T G J_s`, about 1.9e3 1/s with the paper's drives)
+stays below 2.785: up to 1.43 ms on the reference path (``docs/simulation.md``).
+
+The compliant transmission is not the plant's: the loop's springs
+(:class:`~pusupu.actuators.Transmission`) hand the plant slider forces :math:`f_0 - G_s v^+`
+as for a rigid drive (Euler only: G_s is a discrete-time gain, no damping RK4 could hold
+within the step). The compiled engine has the same plant
 (``MinimalPlant`` in src/core/kane.cpp, the same operations on the same compiled Kane terms).
 
 Failure: a pose whose inverse kinematics has no real solution (a leg out of reach, the
@@ -283,7 +296,7 @@ class MinimalPlant:
 
     def _acceleration(self, force: np.ndarray, arm: np.ndarray,
                       wrench: np.ndarray | None) -> np.ndarray | None:
-        """x'' (5,) [m/s^2, rad/s^2] at the evaluated state under slider forces (6,) [N].
+        """The task accelerations x'' (5,) [m/s^2, rad/s^2] at the evaluated state.
 
         Args:
             force: Slider forces (6,) [N].
@@ -291,8 +304,8 @@ class MinimalPlant:
             wrench: Platform wrench (6,) [N, N m], or ``None``.
 
         Returns:
-            The task accelerations, or ``None`` after failing on a mass matrix that is not
-            positive definite.
+            x'' under the slider forces, or ``None`` after failing on a mass matrix that is
+            not positive definite.
         """
         rhs = self._J.T @ force - self.bias(arm)
         if wrench is not None:
