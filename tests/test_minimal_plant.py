@@ -331,14 +331,15 @@ def test_settings_without_the_integrator_read_as_euler():
     assert SimulationSettings.from_dict(data) == SimulationSettings(plant="minimal")
 
 
-def test_workspace_exit_stops_with_the_state_divergence(robot):
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_workspace_exit_stops_with_the_state_divergence(robot, integrator):
     """A leg leaving its reach mid-run stops both engines with "state", the samples kept.
 
-    The Python plant also says why; both stop at the same step.
+    The Python plant also says why; both stop at the same step (RK4: at a stage of it).
     """
     s = SimulationSettings(controller="force-pi", duration=0.5, plant="minimal",
                            wrench=(2.0e5, 0.0, 0.0, 0.0, 0.0, 0.0), saturation=True,
-                           max_force_n=1e12, max_current_a=1e12)
+                           max_force_n=1e12, max_current_a=1e12, plant_integrator=integrator)
     stops = {}
     for engine in ("python", "core"):
         with pytest.raises(DivergenceError, match="non-finite state") as exc:
