@@ -23,9 +23,22 @@ a tool mass m at O_B as :math:`m I_3` on the position block of M and its weight 
 and advances by semi-implicit Euler, :math:`\dot x^+ = \dot x + dt\,\ddot x`,
 :math:`x^+ = x + dt\,\dot x^+`: the same linearly implicit discrete problem as
 :class:`~pusupu.simulation.plants.PinocchioPlant` (``docs/simulation.md`` measures how the two
-converge to each other with dt). The compliant transmission is not the plant's: the loop's
-springs (:class:`~pusupu.actuators.Transmission`) hand the plant slider forces
-:math:`f_0 - G_s v^+` as for a rigid drive. The compiled engine has the same plant
+converge to each other with dt).
+
+With ``integrator="rk4"`` the step is classical Runge-Kutta 4 of :math:`(x, \dot x)` under the
+step's held inputs (zero-order hold of the controller's output): f0, G and the wrench w stay
+constant while the slider force :math:`f_0 - G \dot s + F_f(\dot s)` and :math:`J_P^T(x) w`
+are evaluated at each of the four stages, at the stage's own slider velocity (the servos'
+velocity feedback is continuous in the plant). The implicit :math:`dt\,G` and
+:math:`dt\,s(v)` leave the armature, which is the reflected rotor inertia alone. Explicit in
+the servos' stiff damping, RK4 is stable while dt times the damping's fastest rate (the
+largest eigenvalue of :math:`M^{-1} J_s^T G J_s`, about 1.9e3 1/s with the paper's drives)
+stays below 2.785: up to 1.43 ms on the reference path (``docs/simulation.md``).
+
+The compliant transmission is not the plant's: the loop's springs
+(:class:`~pusupu.actuators.Transmission`) hand the plant slider forces :math:`f_0 - G_s v^+`
+as for a rigid drive (Euler only: G_s is a discrete-time gain, no damping RK4 could hold
+within the step). The compiled engine has the same plant
 (``MinimalPlant`` in src/core/kane.cpp, the same operations on the same compiled Kane terms).
 
 Failure: a pose whose inverse kinematics has no real solution (a leg out of reach, the
@@ -40,6 +53,8 @@ import numpy as np
 
 from ...description.kinematics import middle_pose
 from ...dynamics.kane import KaneModel
+from ...errors import InputError
+from ...options import PLANT_INTEGRATORS
 from ..scenario import PlantSpec
 
 #: Accelerations of the six Kane evaluations of one step: zero, then each unit task
@@ -63,9 +78,16 @@ class MinimalPlant:
         kane: Kane engine of the dynamics terms: ``"core"`` (the compiled transcription, two
             calls per step) or ``"numpy"`` (the reference twin, ~20x slower); they agree to
             round-off (``tests/test_kane_core.py``, ``tests/test_minimal_plant.py``).
+        integrator: ``"euler"`` (semi-implicit Euler, the default) or ``"rk4"`` (classical
+            Runge-Kutta 4 under the step's held slider-force law; four evaluations of the terms
+            per step), :data:`pusupu.options.PLANT_INTEGRATORS`.
+
+    Raises:
+        InputError: An unknown integrator.
 
     Attributes:
         spec: The plant description.
+        integrator: ``"euler"`` or ``"rk4"``.
         x: Platform pose (5,) [m, rad] of the current state.
         xd: Task rates (5,) [m/s, rad/s].
         failure: Why the state became NaN (``""`` while it is valid).
@@ -73,8 +95,14 @@ class MinimalPlant:
 
     name = "minimal"
 
-    def __init__(self, spec: PlantSpec, damping: np.ndarray, dt: float, kane: str = "core"):
+    def __init__(self, spec: PlantSpec, damping: np.ndarray, dt: float, kane: str = "core",
+                 integrator: str = "euler"):
+        if integrator not in PLANT_INTEGRATORS:
+            raise InputError(f"integrator: expected one of {PLANT_INTEGRATORS}, got "
+                             f"{integrator!r}")
         self.spec = spec
+        self.integrator = integrator
+        self._rk4 = integrator == "rk4"
         pm = spec.model
         self._kane = KaneModel(pm.robot, engine=kane)
         self._core = self._kane._core  # the compiled terms, or None for the numpy twin
@@ -204,7 +232,11 @@ class MinimalPlant:
 
     def step(self, f0: np.ndarray, damping: np.ndarray | None = None,
              wrench: np.ndarray | None = None) -> None:
-        """One semi-implicit Euler step under ``f0 - G v`` (G implicit through the armature).
+        """One control step under the slider forces ``f0 - G v`` (with friction, ``+ F_f(v)``).
+
+        ``"euler"``: semi-implicit Euler, G and the friction's slope implicit through the
+        armature. ``"rk4"``: classical Runge-Kutta 4 with f0, G and the wrench held over the
+        step and the forces evaluated at each stage's slider velocity.
 
         Args:
             f0: Slider forces at zero new velocity (6,) [N].
@@ -214,14 +246,67 @@ class MinimalPlant:
         """
         if self.failure:
             return
-        dt, sd = self._dt, self._sd
         gain = self._damping if damping is None else damping
+        if self._rk4:
+            self._rk4_step(f0, gain, wrench)
+            return
+        dt, sd = self._dt, self._sd
         arm = self._base if damping is None else self._rotor + dt * damping
         force = f0 - gain * sd
         if self._friction is not None:  # linearly implicit: F_f(v) now, dt s(v) as armature
             ff, slope = self._friction.force_and_slope(sd)
             force = force + ff
             arm = arm + dt * slope
+        xdd = self._acceleration(force, arm, wrench)
+        if xdd is None:
+            return
+        self.xd = self.xd + dt * xdd
+        self.x = self.x + dt * self.xd
+        self._evaluate()
+
+    def _rk4_step(self, f0: np.ndarray, gain: np.ndarray, wrench: np.ndarray | None) -> None:
+        r"""Classical RK4 of :math:`(x, \dot x)` under the held law ``f0 - G s' + F_f(s')``.
+
+        The armature is the physical one (the reflected rotor inertia): G and the friction act
+        explicitly at each stage. Stages at 0, dt/2, dt/2, dt, then the weights 1, 2, 2, 1 / 6.
+        """
+        dt, x0, v0 = self._dt, self.x, self.xd
+        arm = np.full(6, self._rotor)
+        rates: list[np.ndarray] = []
+        accelerations: list[np.ndarray] = []
+        for h in (0.0, 0.5 * dt, 0.5 * dt, dt):
+            if h:  # the stage's state from the previous stage's slopes
+                self.x = x0 + h * rates[-1]
+                self.xd = v0 + h * accelerations[-1]
+                self._evaluate()
+                if self.failure:
+                    return
+            force = f0 - gain * self._sd
+            if self._friction is not None:
+                force = force + self._friction.force(self._sd)
+            xdd = self._acceleration(force, arm, wrench)
+            if xdd is None:
+                return
+            rates.append(self.xd)
+            accelerations.append(xdd)
+        (d1, d2, d3, d4), (a1, a2, a3, a4) = rates, accelerations
+        self.x = x0 + (dt / 6.0) * (d1 + 2.0 * d2 + 2.0 * d3 + d4)
+        self.xd = v0 + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        self._evaluate()
+
+    def _acceleration(self, force: np.ndarray, arm: np.ndarray,
+                      wrench: np.ndarray | None) -> np.ndarray | None:
+        """The task accelerations x'' (5,) [m/s^2, rad/s^2] at the evaluated state.
+
+        Args:
+            force: Slider forces (6,) [N].
+            arm: Slider armature (6,) [kg].
+            wrench: Platform wrench (6,) [N, N m], or ``None``.
+
+        Returns:
+            x'' under the slider forces, or ``None`` after failing on a mass matrix that is
+            not positive definite.
+        """
         rhs = self._J.T @ force - self.bias(arm)
         if wrench is not None:
             rhs += self._wrench_forces(wrench)
@@ -229,11 +314,8 @@ class MinimalPlant:
             c = np.linalg.cholesky(self.mass_matrix(arm))
         except np.linalg.LinAlgError:
             self._fail(f"pose {_fmt(self.x)}: the mass matrix is not positive definite")
-            return
-        xdd = np.linalg.solve(c.T, np.linalg.solve(c, rhs))
-        self.xd = self.xd + dt * xdd
-        self.x = self.x + dt * self.xd
-        self._evaluate()
+            return None
+        return np.linalg.solve(c.T, np.linalg.solve(c, rhs))
 
     def closure_gap(self) -> float:
         """0 [m]: in minimal coordinates the six loops are closed by construction."""
