@@ -166,7 +166,10 @@ def test_bench_quick_json_has_every_key_and_its_ratios_are_those_of_its_parts(ca
             "core_wrench_over_nominal", "core_saturating_over_free", "fit_physics_ms",
             "fit_lpv_ms", "fit_ts_ms", "kane_id_floor_ms", "fit_physics_over_kane",
             "simulate_many_speedup_1thread", "simulate_many_speedup_2threads", "core_build_s",
-            "core_convert_s", "core_loop_s", "core_build_share")
+            "core_convert_s", "core_loop_s", "core_build_share", "minimal_step_us",
+            "minimal_over_core", "minimal_over_mujoco_bare", "minimal_rk4_over_euler",
+            "minimal_vs_pinocchio_slider_m", "minimal_vs_pinocchio_force_n",
+            "minimal_sim_wall_s", "sim_minimal_realtime_factor")
     for k in keys:
         assert k in data and math.isfinite(data[k]) and data[k] > 0.0, k
     ratios = {"kane_over_rnea": ("kane_us_per_sample", "rnea_us"),

@@ -31,6 +31,9 @@ its time counts.
 * ``core_build_s`` / ``core_convert_s`` / ``core_loop_s``: one 1 ms force-PI :func:`simulate`'s
   parts with the core (:func:`build_scenario`, its conversion to the core's input, the C++
   loop), medians; ``core_build_share``: build and conversion over the three.
+* ``minimal_sim_wall_s``: the whole :func:`simulate` of the force-PI scenario on the minimal
+  plant (scenario build from the cached desired motion, loop, result), median;
+  ``sim_minimal_realtime_factor``: simulated over wall time (issue 28's goal >= 200 for 7 s).
 * ``minimal_step_us``: the compiled loop per 1 ms step on the minimal-coordinate plant
   (``plant="minimal"``, force-PI, the same scenario as ``core_step_us``); ``minimal_over_core``:
   that over the Pinocchio plant's step, the median of per-round ratios measured back to back
@@ -266,9 +269,13 @@ def _minimal(robot, duration: float, rounds: int) -> dict[str, float]:
         steps.append(t[1])
         ratios.append(t[1] / t[0])
         rk4_ratios.append(t[2] / t[1])
+    minimal = dataclasses.replace(s, plant="minimal")
+    _check_run(simulate(robot, minimal))
+    wall = float(np.median([simulate(robot, minimal).wall_s for _ in range(rounds)]))
     finest = plant_agreement(robot, controllers=("force-pi",), dts=(1.25e-4,)).rows[0]
     assert finest.completed
-    return {"minimal_step_us": 1e6 * float(np.median(steps)),
+    return {"minimal_sim_wall_s": wall, "sim_minimal_realtime_factor": duration / wall,
+            "minimal_step_us": 1e6 * float(np.median(steps)),
             "minimal_over_core": float(np.median(ratios)),
             "minimal_rk4_over_euler": float(np.median(rk4_ratios)),
             "minimal_vs_pinocchio_slider_m": finest.slider_m,
