@@ -35,7 +35,7 @@ import numpy as np
 import pytest
 
 from pusupu.description.robot import Robot
-from pusupu.errors import CoreUnavailableError, DivergenceError
+from pusupu.errors import CoreUnavailableError, DivergenceError, InputError
 from pusupu.force_data import training_data
 from pusupu.identification import TSFuzzyModel
 from pusupu.identification.rule_base import DENSE_LOOKUP_MAX, RuleBase
@@ -160,6 +160,28 @@ CASES = {
                                            plant_platform_mass_scale=0.9, force_gain_scale=3.0),
     "tool mass, wrench, internal-force": dict(controller="internal-force", tool_mass=5.0,
                                               wrench=WRENCH, assembly_error=ERROR),
+    # Issue 28: the delay in the measurement channel and the filtered Smith predictor.
+    "measurement delay, hold": dict(controller="force-pi", delay=0.2,
+                                    delay_channel="measurement"),
+    "measurement delay, zero, fuzzy-pi": dict(controller="fuzzy-pi", delay=0.1,
+                                              delay_initial="zero",
+                                              delay_channel="measurement"),
+    "measurement delay, smith, sensor chain": dict(controller="force-pi", delay=0.2, smith=True,
+                                                   delay_channel="measurement",
+                                                   sensor_bandwidth=30.0, sensor_quantum=0.5,
+                                                   force_noise=2.0, seed=5),
+    "measurement delay, reading (b), smith": dict(controller="fuzzy-pi",
+                                                  reading="model-reference", delay=0.2,
+                                                  smith=True, delay_channel="measurement"),
+    "filtered smith": dict(controller="force-pi", delay=0.2, smith=True, smith_filter=0.1),
+    "filtered smith, mismatch, preview": dict(controller="force-pi", delay=0.2, smith=True,
+                                              smith_delay_ratio=1.2, smith_gain_ratio=0.9,
+                                              smith_filter=0.05, delay_preview=True),
+    "filtered smith, fuzzy-pi, zero": dict(controller="fuzzy-pi", delay=0.1, smith=True,
+                                           smith_filter=0.02, delay_initial="zero"),
+    "filtered smith, measurement delay": dict(controller="force-pi", delay=0.2, smith=True,
+                                              smith_filter=0.1, delay_channel="measurement",
+                                              smith_delay_ratio=2.0),
 }
 #: Cases run on another plant robot than the model: the weak drives saturate there.
 PLANT_ROBOTS = {case: _weak_misfit for case in CASES if case.startswith("saturation")}
@@ -185,7 +207,8 @@ def test_engines_agree(robot, case):
 MINIMAL_CASES = ("fuzzy-pi", "force-pi", "smith, delay and gain mismatch", "slider friction",
                  "saturation, position", "saturation, compliance, friction",
                  "compliance, internal-force, assembly error", "wrench, fuzzy-pi, friction",
-                 "tool mass, wrench, internal-force")
+                 "tool mass, wrench, internal-force", "measurement delay, smith, sensor chain",
+                 "filtered smith, measurement delay")
 
 
 @pytest.mark.parametrize("case", MINIMAL_CASES)
@@ -198,6 +221,69 @@ def test_engines_agree_on_the_minimal_plant(robot, case):
     assert np.all(a.closure == 0.0)
     if case in PLANT_ROBOTS:
         assert a.saturated_steps.sum() > 0
+
+
+#: Each issue-28 option against the same run without it: (case, the settings undone).
+WITHOUT = {"measurement delay, hold": dict(delay_channel="command"),
+           "filtered smith": dict(smith_filter=0.0)}
+
+
+@pytest.mark.parametrize("case", list(WITHOUT))
+def test_the_delay_options_change_the_run(robot, case):
+    """The measurement-channel delay and the model-error filter act (the equality is not moot)."""
+    s = SimulationSettings(duration=0.6, **CASES[case])
+    a = core.run(build_scenario(robot, s))
+    b = core.run(build_scenario(robot, dataclasses.replace(s, **WITHOUT[case])))
+    assert np.abs(a.forces[:, 5] - b.forces[:, 5]).max() > 1e3 * REL_TOL * np.abs(
+        a.forces).max()
+
+
+@pytest.mark.parametrize("plant", ["pinocchio", "minimal"])
+@pytest.mark.parametrize("case", ["smith, delay and gain mismatch", "filtered smith, measurement "
+                                  "delay", "measurement delay, reading (b), smith"])
+def test_recorded_smith_feedback_agrees(robot, case, plant):
+    """Both engines record the same y_fb and y-hat, those the predictor saw step by step."""
+    s = SimulationSettings(duration=0.6, plant=plant, record_dt=0.01, **CASES[case])
+    sc = dataclasses.replace(build_scenario(robot, s), record_feedback=True)
+    a, b = python.run(sc), core.run(sc)
+    _assert_same(a, b)
+    assert a.feedback.shape == b.feedback.shape == (a.t.size - 1,)
+    for name in ("feedback", "model_output"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert np.abs(x - y).max() <= REL_TOL * np.abs(x).max(), name
+    # The reference: the Python predictor's own attributes, read after each step.
+    loop = python.ClosedLoop(sc)
+    smith = loop.branch6_controller
+    fb, yhat = [], []
+    while loop.k < sc.n_steps:
+        k = loop.k
+        loop.step()
+        if k % sc.record_every == 0:
+            fb.append(float(smith.feedback[0]))
+            yhat.append(float(smith.model_output[0]))
+    loop.plant.close()
+    assert np.array_equal(a.feedback, fb) and np.array_equal(a.model_output, yhat)
+    assert np.abs(a.model_output).max() > 0.0
+
+
+def test_recorded_feedback_stops_with_a_divergence(robot):
+    """A diverging run records y_fb of its completed steps only, alike in both engines."""
+    s = SimulationSettings(controller="force-pi", duration=0.5, delay=0.1, smith=True,
+                           smith_filter=0.05, record_dt=0.01, **DIVERGING["force"])
+    sc = dataclasses.replace(build_scenario(robot, s), record_feedback=True)
+    a, b = python.run(sc), core.run(sc)
+    _assert_same(a, b)
+    assert a.divergence is not None and a.divergence.kind == "force"
+    steps = int(round(a.divergence.time / sc.dt)) - 1  # the steps that completed
+    assert a.feedback.size == b.feedback.size == -(-steps // sc.record_every)
+    assert np.abs(a.feedback - b.feedback).max() <= REL_TOL * np.abs(a.feedback).max()
+
+
+def test_recording_feedback_needs_a_predictor(robot):
+    """record_feedback without a Smith predictor is a named error, before any engine runs."""
+    sc = build_scenario(robot, SimulationSettings(duration=0.1, delay=0.1))
+    with pytest.raises(InputError, match="no Smith predictor"):
+        dataclasses.replace(sc, record_feedback=True)
 
 
 def test_engines_agree_with_a_plant_model_mismatch(robot):
@@ -291,6 +377,18 @@ def test_non_finite_feedback_fails_alike(robot, smith):
     a, _ = _both(robot, s, nan_later)
     assert a.divergence.kind == "exception"
     assert ("Smith predictor" if smith else "force controller") in a.divergence.detail
+
+
+def test_non_finite_feedback_through_the_measurement_delay_fails_alike(robot):
+    """A NaN feedback reaching the measurement channel's delay line: one named error in both."""
+
+    def nan_later(pose):
+        return np.nan if abs(pose[0]) > 1e-4 else 180.0
+
+    s = SimulationSettings(duration=0.5, delay=0.1, smith=True, delay_channel="measurement")
+    a, _ = _both(robot, s, nan_later)
+    assert a.divergence.kind == "exception"
+    assert a.divergence.detail.startswith("InputError: delay line (n = 100 samples) got NaN")
 
 
 def test_non_finite_model_reference_fails_alike(robot):

@@ -33,14 +33,27 @@ KINDS = ("state", "force", "current", "closure_residual", "exception")
 _SCENARIOS: dict[tuple, CoreScenario] = {}
 
 
-def _scenario(robot, controller: str, dt: float, smith: bool) -> CoreScenario:
-    """The core scenario of a short run (built once per distinct draw of these)."""
-    key = (controller, dt, smith)
+#: The delay variants of a scenario with a Smith predictor: (delay_channel, smith_filter [s]).
+DELAYS = {"command": ("command", 0.0), "filtered": ("command", 0.01),
+          "measurement": ("measurement", 0.01)}
+
+
+def _scenario(robot, controller: str, dt: float, smith: bool,
+              delay: str = "command") -> CoreScenario:
+    """The core scenario of a short run (built once per distinct draw of these).
+
+    With ``smith`` the scenario has a 3-step delay in the channel of ``DELAYS[delay]``, the
+    predictor's model-error filter of its time constant, and records the predictor's feedback.
+    """
+    key = (controller, dt, smith, delay)
     if key not in _SCENARIOS:
         delayed = smith and controller not in ALL_POSITION_CONTROLLERS  # they have no branch 6
+        channel, filt = DELAYS[delay] if delayed else ("command", 0.0)
         s = SimulationSettings(controller=controller, dt=dt, record_dt=dt, duration=STEPS * dt,
-                               smith=delayed, delay=3 * dt if delayed else 0.0)
-        _SCENARIOS[key] = core_scenario(build_scenario(robot, s))
+                               smith=delayed, delay=3 * dt if delayed else 0.0,
+                               delay_channel=channel, smith_filter=filt)
+        sc = build_scenario(robot, s)
+        _SCENARIOS[key] = core_scenario(dataclasses.replace(sc, record_feedback=delayed))
     return _SCENARIOS[key]
 
 
@@ -62,6 +75,9 @@ def _check(raw: dict, sc: CoreScenario) -> None:
         assert a.shape == ((m,) if width == 1 else (m, width)), name
         assert np.isfinite(a).all(), f"{name}: a non-finite value was recorded"
     assert 1 <= m <= sc.n_records
+    fb = raw["feedback"]
+    assert fb.shape == raw["model_output"].shape == ((m - 1,) if sc.record_feedback else (0,))
+    assert np.isfinite(fb).all() and np.isfinite(raw["model_output"]).all()
     div = raw["divergence"]
     if div is None:
         assert m == sc.n_records
@@ -81,11 +97,12 @@ ODD_DT = st.floats(min_value=3.1e-4, max_value=2.7e-3, allow_nan=False).map(
 @settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(controller=st.sampled_from(CONTROLLERS), dt=ODD_DT, smith=st.booleans(),
+       delay=st.sampled_from(list(DELAYS)),
        gain=st.floats(min_value=0.0, max_value=6.0), what=st.sampled_from(
            ("law_kp", "law_ki", "bank_position_kp", "bank_speed_gain", "internal_kp")))
-def test_divergent_gains(robot, controller, dt, smith, gain, what):
+def test_divergent_gains(robot, controller, dt, smith, delay, gain, what):
     """Gains up to 1e6 times their value either run or stop with a divergence, never NaN."""
-    sc = _scenario(robot, controller, dt, smith)
+    sc = _scenario(robot, controller, dt, smith, delay)
     value = getattr(sc, what)
     sc = dataclasses.replace(sc, **{what: (value if value else 1.0) * 10.0 ** gain})
     _check(load().run_closed_loop(sc), sc)
@@ -94,11 +111,12 @@ def test_divergent_gains(robot, controller, dt, smith, gain, what):
 @settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(controller=st.sampled_from(CONTROLLERS), dt=ODD_DT, smith=st.booleans(),
+       delay=st.sampled_from(list(DELAYS)),
        row=st.integers(min_value=1, max_value=STEPS), column=st.integers(0, 5),
        field=st.sampled_from(("slider_ref", "f6_reference", "f6_noise", "f6_inertia")))
-def test_nan_references(robot, controller, dt, smith, row, column, field):
+def test_nan_references(robot, controller, dt, smith, delay, row, column, field):
     """A NaN in a signal the loop reads stops the run when it is read; none is recorded."""
-    sc = _scenario(robot, controller, dt, smith)
+    sc = _scenario(robot, controller, dt, smith, delay)
     sc = dataclasses.replace(sc, **{field: _with_nan(getattr(sc, field), row, column)})
     raw = load().run_closed_loop(sc)
     _check(raw, sc)

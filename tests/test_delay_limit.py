@@ -76,18 +76,17 @@ def test_measurement_channel_limit_matches_the_loop(robot, study):
     assert meas.ki_limit_simulated == pytest.approx(study.ki_limit_predicted, rel=AGREEMENT)
 
 
-def test_measurement_delay_acts_and_runs_in_the_python_engine(robot):
-    """A feedback delay changes the run; the compiled engine names it as one it does not run."""
+def test_measurement_delay_acts_and_runs_in_the_compiled_engine(robot):
+    """A feedback delay changes the run; the default engine (the compiled one) runs it."""
     base = SimulationSettings(controller="force-pi", delay=0.2, duration=1.0)
     on_feedback = dataclasses.replace(base, delay_channel="measurement")
-    meas = simulate(robot, on_feedback)  # the default engine choice: the Python engine
-    cmd = simulate(robot, base, engine="python")
-    free = simulate(robot, SimulationSettings(controller="force-pi", duration=1.0),
-                    engine="python")
+    meas = simulate(robot, on_feedback)
+    np.testing.assert_array_equal(meas.forces_actual,
+                                  simulate(robot, on_feedback, engine="core").forces_actual)
+    cmd = simulate(robot, base)
+    free = simulate(robot, SimulationSettings(controller="force-pi", duration=1.0))
     assert np.abs(meas.forces_actual - cmd.forces_actual).max() > 0.1  # ~1 N over 1 s
     assert np.abs(meas.forces_actual - free.forces_actual).max() > 0.1
-    with pytest.raises(InputError, match="measurement channel"):
-        simulate(robot, on_feedback, engine="core")
 
 
 def test_preview_needs_a_delayed_command():

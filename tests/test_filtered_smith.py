@@ -107,16 +107,16 @@ def test_feedback_is_what_eq47_transfers():
     np.testing.assert_allclose(loop.output[N:], expected[:-N], rtol=0, atol=1e-9)
 
 
-def test_smith_filter_setting_routes_to_the_python_engine(robot):
-    """smith_filter needs smith; the compiled engine names it as one it lacks."""
+def test_smith_filter_setting_runs_in_the_compiled_engine(robot):
+    """smith_filter needs smith; the compiled engine runs it (the default engine choice)."""
     with pytest.raises(SettingError, match="smith_filter"):
         SimulationSettings(delay=0.2, smith_filter=0.1)
     s = SimulationSettings(controller="force-pi", delay=0.2, smith=True, smith_filter=0.1,
                            duration=0.5)
-    assert "filtered Smith" in core_lacks(s)
+    assert core_lacks(s) == ""
     assert build_scenario(robot, s).branch6.smith.error_filter == 0.1
-    with pytest.raises(InputError, match="filtered Smith"):
-        simulate(robot, s, engine="core")
+    a, b = simulate(robot, s), simulate(robot, s, engine="core")
+    np.testing.assert_array_equal(a.forces_actual, b.forces_actual)
 
 
 def test_smith_filter_acts_on_the_robot_only_through_the_model_error(robot):

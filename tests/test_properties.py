@@ -225,13 +225,18 @@ def short_settings(draw) -> SimulationSettings:
     controller = draw(st.sampled_from(SETTINGS["controller"].choices))
     hybrid = controller not in ALL_POSITION_CONTROLLERS
     delay = draw(st.sampled_from([0.0, 0.0, 0.004, 0.02])) if hybrid else 0.0
+    preview = hybrid and draw(st.booleans())
+    smith = delay > 0 and draw(st.booleans())
     return SimulationSettings(
         controller=controller, dt=dt,
         trajectory=draw(st.sampled_from(SETTINGS["trajectory"].choices)),
         duration=draw(st.floats(0.01, 0.05)), record_dt=dt * draw(st.integers(1, 5)),
         force_entry=draw(st.sampled_from(SETTINGS["force_entry"].choices)), delay=delay,
         delay_initial=draw(st.sampled_from(SETTINGS["delay_initial"].choices)),
-        smith=delay > 0 and draw(st.booleans()), delay_preview=hybrid and draw(st.booleans()),
+        smith=smith, delay_preview=preview,
+        delay_channel=draw(st.sampled_from(SETTINGS["delay_channel"].choices))
+        if delay > 0 and not preview else "command",  # a preview needs a delayed command
+        smith_filter=draw(st.sampled_from([0.0, 0.01])) if smith else 0.0,
         smith_delay_ratio=draw(st.floats(0.5, 1.5)), smith_gain_ratio=draw(st.floats(0.5, 1.5)),
         force_noise=draw(st.sampled_from([0.0, 2.0])), seed=draw(st.integers(0, 2**32)),
         excitation6=draw(st.none() | st.tuples(st.floats(0, 0.05), st.floats(-50, 50)))

@@ -1,14 +1,12 @@
-// The branch-6 chain of python.py's _controller and Branch6 (pusupu.simulation.scenario):
-// ForceController, optionally inside the SmithPredictor, then the command sum and the transport
-// delay (DelayLine); and the force sensor the loop reads.
+// The branch-6 chain of python.py's _hybrid_forces and Branch6 (pusupu.simulation.scenario):
+// the transport delay on the feedback (delay_channel "measurement") or on the command
+// (DelayLine), ForceController optionally inside the SmithPredictor, the command sum; and the
+// force sensor the loop reads.
 #pragma once
 
-#include <cmath>
 #include <memory>
-#include <string>
 
 #include "delay_line.hpp"
-#include "divergence.hpp"
 #include "force_controller.hpp"
 #include "force_sensor.hpp"
 #include "input.hpp"
@@ -20,7 +18,8 @@ struct Branch6 {
   ForceController law;
   std::unique_ptr<SmithPredictor> smith;  // null: none
   double offset;
-  std::unique_ptr<DelayLine> line;  // null: none
+  std::unique_ptr<DelayLine> line;  // the command's delay; null: none
+  std::unique_ptr<DelayLine> feedback_line;  // the feedback's delay; null: none
   ForceSensor sensor;
   bool model_reference;
 
@@ -33,7 +32,14 @@ struct Branch6 {
     if (scalar<bool>(sc, "has_delay"))
       line = std::make_unique<DelayLine>(scalar<size_t>(sc, "delay_samples"),
                                          scalar<double>(sc, "delay_initial"));
+    if (scalar<bool>(sc, "has_feedback_delay"))
+      feedback_line = std::make_unique<DelayLine>(scalar<size_t>(sc, "feedback_delay_samples"),
+                                                  scalar<double>(sc, "feedback_delay_initial"));
   }
+
+  /// The PI's feedback as it arrives: through the feedback's delay line when there is one
+  /// (python.py: fb = float(self._fb_line.push(fb))).
+  double arrive(double fb) { return feedback_line ? feedback_line->push(fb) : fb; }
 
   /// The PI (or Smith predictor) output u_k for reference, feedback and feed-forward.
   double control(double ref, double fb, const double *ff, bool ref_numpy, bool fb_numpy) {
@@ -45,12 +51,7 @@ struct Branch6 {
   double command(double u, double inertia, double excitation) {
     double cmd = u + offset + inertia;
     cmd += excitation;
-    if (!line) return cmd;
-    if (!std::isfinite(cmd))  // DelayLine.push's check
-      throw raised("InputError: delay line (n = " + std::to_string(line->buffer.size()) +
-                   " samples) got NaN or inf at sample " + std::to_string(line->count) +
-                   " (0-based count of pushes since reset)");
-    return line->push(cmd);
+    return line ? line->push(cmd) : cmd;
   }
 };
 

@@ -17,6 +17,7 @@
 #include <cmath>
 #include <exception>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -141,7 +142,11 @@ nb::dict run_closed_loop(nb::handle sc) {
     for (int i = 0; i < 6; ++i) sl[i] = q[sq[i]];
     tr = std::make_unique<Transmission>(sc, sl, F_screw);
   }
-  Recorder rec(scalar<size_t>(sc, "n_records"));
+  // The Smith predictor's y_fb and y-hat per recording instant, when asked.
+  const bool record_feedback = scalar<bool>(sc, "record_feedback");
+  if (record_feedback && !ctl.smith)
+    throw std::invalid_argument("record_feedback: the scenario has no Smith predictor");
+  Recorder rec(scalar<size_t>(sc, "n_records"), record_feedback);
   plant->accelerations(q, v, tau);
   middle_pose(q, mq, pose);
   rec.add(0.0, pose, q, sq, F_screw, cmd_plant, currents, plant->closure_gap());
@@ -187,6 +192,8 @@ nb::dict run_closed_loop(nb::handle sc) {
           if (!has_estimate || ctl.model_reference)
             fb = measured, fb_numpy = ctl.sensor.reading_numpy();
           if (has_estimate && ctl.model_reference) ref = estimate, ref_numpy = false;
+          // delay_channel "measurement": the feedback arrives late (a Python float then).
+          if (ctl.feedback_line) fb = ctl.arrive(fb), fb_numpy = false;
           const double u = ctl.control(ref, fb, has_ff ? &ff.data()[k1] : nullptr, ref_numpy,
                                        fb_numpy);
           cmd_plant = ctl.command(u, inertia.data()[k1], excitation.data()[k1]);
@@ -250,6 +257,9 @@ nb::dict run_closed_loop(nb::handle sc) {
           middle_pose(q, mq, pose);
           rec.add(double(k1) * dt, pose, q, sq, F_screw, cmd_plant, currents, gap);
         }
+        // The PI's feedback y_fb formed in a step that starts at a recording instant.
+        if (record_feedback && k % every == 0)
+          rec.add_feedback(ctl.smith->feedback, ctl.smith->model_output);
       }
     } catch (Stop &s) {
       stop = std::make_unique<Stop>(std::move(s));

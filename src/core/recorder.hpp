@@ -29,13 +29,17 @@ nb::ndarray<nb::numpy, T> to_numpy(std::vector<T> &&values, std::initializer_lis
 struct Recorder {
   size_t k = 0, clamped_steps = 0, uncovered_steps = 0;
   std::vector<double> t, pose, sliders, forces, command6, currents, closure, max_excess;
+  // Recorder.feedback: the Smith predictor's y_fb and y-hat (empty unless asked).
+  size_t n_feedback = 0;
+  std::vector<double> feedback, model_output;
   std::vector<int64_t> saturated_steps = std::vector<int64_t>(6, 0);
   std::vector<double> first_saturation =
       std::vector<double>(6, std::numeric_limits<double>::infinity());
 
-  explicit Recorder(size_t m)
+  /// Room for m samples; with `with_feedback` also for the Smith predictor's feedback.
+  Recorder(size_t m, bool with_feedback)
       : t(m), pose(5 * m), sliders(6 * m), forces(6 * m), command6(m), currents(6 * m),
-        closure(m) {}
+        closure(m), feedback(with_feedback ? m : 0), model_output(with_feedback ? m : 0) {}
 
   void add(double time, const double p[5], const Eigen::VectorXd &q, const int64_t *sq,
            const double f[6], double cmd6, const double cur[6], double gap) {
@@ -47,6 +51,13 @@ struct Recorder {
     std::copy_n(cur, 6, &currents[6 * k]);
     closure[k] = gap;
     ++k;
+  }
+
+  /// Recorder.feedback: y_fb [N] and y-hat [N] of a step that starts at a recording instant.
+  void add_feedback(double fb, double yhat) {
+    feedback[n_feedback] = fb;
+    model_output[n_feedback] = yhat;
+    ++n_feedback;
   }
 
   void clamped(const std::vector<double> &excess) {
@@ -80,6 +91,10 @@ struct Recorder {
     out["command6"] = to_numpy(rows(command6, 1), {m});
     out["currents"] = to_numpy(rows(currents, 6), {m, 6});
     out["closure"] = to_numpy(rows(closure, 1), {m});
+    const size_t mf = n_feedback;
+    feedback.resize(mf), model_output.resize(mf);
+    out["feedback"] = to_numpy(std::move(feedback), {mf});
+    out["model_output"] = to_numpy(std::move(model_output), {mf});
     out["clamped_steps"] = clamped_steps;
     out["uncovered_steps"] = uncovered_steps;
     out["max_excess"] = to_numpy(std::move(max_excess), {na});

@@ -9,7 +9,8 @@ feedback callable when it is not a T–S model. The C++ reads fields by these na
 
 Names follow the Python block each value comes from, prefixed by it: ``bank_*``
 (:class:`~pusupu.actuators.BankMatrices` and :class:`~pusupu.actuators.BankState`), ``law_*``
-(:class:`~pusupu.simulation.scenario.ForceLaw`), ``smith_*``, ``delay_*``, ``sensor_*``
+(:class:`~pusupu.simulation.scenario.ForceLaw`), ``smith_*``, ``delay_*`` and
+``feedback_delay_*`` (the command's and the feedback's), ``sensor_*``
 (:class:`~pusupu.actuators.SensorSpec`), ``f6_*`` (the branch-6 signals of
 :class:`~pusupu.simulation.scenario.Branch6`), ``ts_*``
 (:class:`~pusupu.identification.rule_tables.RuleTables`), ``friction_*``
@@ -30,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.smith_predictor import error_filter_pole
 from ..description.kinematics import middle_pose
 from ..description.robot import MIDDLE_JOINTS
 from ..dynamics import KaneModel, PinocchioModel
@@ -246,9 +248,18 @@ class CoreScenario:
         smith_c: Model output row (n_s,).
         smith_delay_samples: Model delay in samples.
         smith_offset: Operating-point command the PI output is measured from [N].
+        smith_filter_pole: Pole a of the filtered predictor's model-error low-pass
+            (:func:`~pusupu.controllers.smith_predictor.error_filter_pole`) [-]; 0: the plain
+            predictor.
         has_delay: Whether the command goes through a transport delay.
         delay_samples: Transport delay in control periods.
         delay_initial: Delay-line output before the first command arrives [N].
+        has_feedback_delay: Whether the PI's feedback goes through a transport delay
+            (``delay_channel = "measurement"``; ``has_delay`` is then False).
+        feedback_delay_samples: That delay in control periods.
+        feedback_delay_initial: Its output before the first feedback arrives [N].
+        record_feedback: Whether the Smith predictor's feedback y_fb and model output are
+            recorded (``Scenario.record_feedback``).
         sensor_pole: Force-sensor low-pass pole [-] (0: no filter).
         sensor_bias: Force-sensor bias [N].
         sensor_quantum: Force-sensor quantisation step [N] (0: none).
@@ -348,9 +359,14 @@ class CoreScenario:
     smith_c: np.ndarray
     smith_delay_samples: int
     smith_offset: float
+    smith_filter_pole: float
     has_delay: bool
     delay_samples: int
     delay_initial: float
+    has_feedback_delay: bool
+    feedback_delay_samples: int
+    feedback_delay_initial: float
+    record_feedback: bool
     sensor_pole: float
     sensor_bias: float
     sensor_quantum: float
@@ -420,7 +436,7 @@ def core_scenario(sc: Scenario) -> CoreScenario:
         InputError: The plant has a closure the core cannot rebuild (:func:`core_plant`).
     """
     p, m, b6 = sc.plant, sc.actuators, sc.branch6
-    fr, sm, dl = p.friction, b6.smith, b6.delay
+    fr, sm, dl, fd = p.friction, b6.smith, b6.delay, b6.feedback_delay
     law, tr = sc.internal, sc.transmission
     armature = p.model.model.armature if p.armature is None else p.armature
     # The G the plant is built with (plants.make_plant): through springs, the sliders' G_s.
@@ -479,8 +495,13 @@ def core_scenario(sc: Scenario) -> CoreScenario:
         smith_c=_EMPTY_F if sm is None else _frozen(sm.c).ravel(),
         smith_delay_samples=0 if sm is None else int(sm.delay_samples),
         smith_offset=0.0 if sm is None else float(sm.offset),
+        smith_filter_pole=0.0 if sm is None else error_filter_pole(sm.error_filter, sc.dt),
         has_delay=dl is not None, delay_samples=0 if dl is None else int(dl.samples),
         delay_initial=0.0 if dl is None else float(dl.initial),
+        has_feedback_delay=fd is not None,
+        feedback_delay_samples=0 if fd is None else int(fd.samples),
+        feedback_delay_initial=0.0 if fd is None else float(fd.initial),
+        record_feedback=bool(sc.record_feedback),
         sensor_pole=float(b6.sensor.pole), sensor_bias=float(b6.sensor.bias),
         sensor_quantum=float(b6.sensor.quantum), sensor_gain=float(b6.sensor.gain),
         sensor_read=b6.feedback == "measured",

@@ -51,6 +51,12 @@ class EngineOutput:
         saturated_steps: Control periods in which each drive sat on its limit (6,) (all 0
             without ``saturation``).
         first_saturation: Time of each drive's first saturated step (6,) [s], inf if none.
+        feedback: With ``Scenario.record_feedback``: the Smith predictor's feedback y_fb the
+            PI saw in the step that starts at each recorded instant but the last (K,) [N]
+            (K = M - 1 for a completed run; the samples of the steps that completed); else
+            empty.
+        model_output: With ``record_feedback``: the predictor model's undelayed output
+            y-hat in those steps (K,) [N], in deviation from the operating point; else empty.
     """
 
     t: np.ndarray
@@ -66,13 +72,18 @@ class EngineOutput:
     divergence: Divergence | None
     saturated_steps: np.ndarray = field(default_factory=lambda: np.zeros(6, dtype=int))
     first_saturation: np.ndarray = field(default_factory=lambda: np.full(6, np.inf))
+    feedback: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    model_output: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 class Recorder:
     """Preallocated buffers of the reference engine."""
 
-    def __init__(self, m: int):
+    def __init__(self, m: int, feedback: bool = False):
         self.k = 0
+        self.n_feedback = 0
+        self.fb = np.empty(m if feedback else 0)
+        self.model_output = np.empty(m if feedback else 0)
         self.t = np.empty(m)
         self.pose = np.empty((m, 5))
         self.sliders = np.empty((m, 6))
@@ -99,6 +110,12 @@ class Recorder:
         self.closure[k] = closure
         self.k = k + 1
 
+    def feedback(self, fb: float, yhat: float) -> None:
+        """Store the Smith predictor's y_fb [N] and y-hat [N] of a step from a recording instant."""
+        self.fb[self.n_feedback] = fb
+        self.model_output[self.n_feedback] = yhat
+        self.n_feedback += 1
+
     def clamped(self, excess: np.ndarray) -> None:
         """Count one clamped T–S evaluation with its excursion per active input."""
         self.clamped_steps += 1
@@ -121,4 +138,6 @@ class Recorder:
                             uncovered_steps=self.uncovered_steps,
                             max_excess=self.max_excess.copy(), divergence=divergence,
                             saturated_steps=self.saturated_steps.copy(),
-                            first_saturation=self.first_saturation.copy())
+                            first_saturation=self.first_saturation.copy(),
+                            feedback=self.fb[:self.n_feedback].copy(),
+                            model_output=self.model_output[:self.n_feedback].copy())

@@ -127,7 +127,7 @@ class SmithModel:
         delay_samples: Model delay in samples.
         offset: Operating-point command the PI output is measured from [N].
         error_filter: Time constant of the low-pass on the model error [s] (0: the plain
-            predictor; the filtered one runs in the Python engine only).
+            predictor).
     """
 
     a: np.ndarray
@@ -284,6 +284,8 @@ class Scenario:
             (n_steps + 1, 6) [m].
         forces_theory: Kane min-norm forces along the desired path (n_steps + 1, 6) [N].
         internal_direction: Unit internal-force direction (n_steps + 1, 6).
+        record_feedback: Also record the Smith predictor's feedback y_fb and model output
+            (:attr:`~pusupu.simulation.recording.EngineOutput.feedback`); needs a predictor.
     """
 
     settings: SimulationSettings
@@ -308,6 +310,12 @@ class Scenario:
     slider_ref_all: np.ndarray
     forces_theory: np.ndarray
     internal_direction: np.ndarray
+    record_feedback: bool = False
+
+    def __post_init__(self) -> None:
+        if self.record_feedback and self.branch6.smith is None:
+            raise InputError("record_feedback: the scenario has no Smith predictor (smith = "
+                             "false); without one the PI's feedback is the measurement itself")
 
     @property
     def n_records(self) -> int:

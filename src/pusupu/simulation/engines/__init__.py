@@ -23,10 +23,6 @@ def core_lacks(settings: SimulationSettings) -> str:
     """What of ``settings`` the compiled engine does not run, in words ("" if it runs all)."""
     if settings.plant not in CORE_PLANTS:
         return f"the {settings.plant!r} plant"
-    if settings.delay_channel != "command" and settings.delay > 0:
-        return "a delay in the measurement channel"
-    if settings.smith and settings.smith_filter > 0:
-        return "the filtered Smith predictor (smith_filter > 0)"
     return ""
 
 

@@ -47,6 +47,7 @@ def run_timed(sc: Scenario) -> tuple[EngineOutput, float]:
         max_excess=np.asarray(raw["max_excess"]),
         saturated_steps=np.asarray(raw["saturated_steps"]),
         first_saturation=np.asarray(raw["first_saturation"]),
+        feedback=np.asarray(raw["feedback"]), model_output=np.asarray(raw["model_output"]),
         divergence=None if div is None else Divergence(*div))
     return out, float(raw["loop_s"])
 

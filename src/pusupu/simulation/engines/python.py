@@ -80,7 +80,8 @@ class ClosedLoop:
         # The branch-6 force command, or the internal-force command along n when all six
         # sliders are servoed (none at rest: the servos hold the static forces).
         self._cmd = float(sc.initial_forces[5]) if self._servoed == 5 else 0.0
-        self._rec = Recorder(sc.n_records)
+        self._record_fb = sc.record_feedback
+        self._rec = Recorder(sc.n_records, sc.record_feedback)
         pl = self.plant
         self._rec.add(0.0, pl.pose(), pl.sliders(), self._forces, self._cmd, self._currents,
                       pl.closure_gap())
@@ -128,6 +129,10 @@ class ClosedLoop:
                                   else sc.actuators.velocity_gain, sl)
             damping = gain if damping is not None else None
         self._advance(f0, vs, k1, damping)
+        if self._record_fb and k % sc.record_every == 0:  # y_fb of a recording instant's step
+            smith = self._ctl
+            assert isinstance(smith, SmithPredictor)
+            self._rec.feedback(float(smith.feedback[0]), float(smith.model_output[0]))
 
     def _hybrid_forces(self, k: int, sl: np.ndarray) -> np.ndarray:
         """f0 of the paper's hybrid scheme: branches 1-5 servoed, branch 6 its force law."""
