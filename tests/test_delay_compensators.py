@@ -108,11 +108,21 @@ def literal(robot):
 
 
 def test_the_trace_does_not_perturb_the_run(robot, literal):
-    """Reading the feedback leaves the run bit for bit the Python engine's."""
+    """Recording the feedback leaves the run bit for bit the default engine's."""
     s, trace = literal
-    plain = simulate(robot, s, engine="python")
+    plain = simulate(robot, s)
     np.testing.assert_array_equal(trace.result.forces_actual, plain.forces_actual)
     assert trace.t.size == plain.t.size - 1
+    np.testing.assert_array_equal(trace.t, plain.t[:-1])
+
+
+def test_the_trace_is_the_same_in_both_engines(robot, literal):
+    """The compiled engine's recorded y_fb equals the Python predictor's to REL_TOL."""
+    s, trace = literal
+    ref = feedback_trace(robot, s, engine="python")
+    for name in ("feedback", "model_output"):
+        x, y = getattr(ref, name), getattr(trace, name)
+        assert np.abs(x - y).max() <= 1e-9 * np.abs(x).max(), name
 
 
 def test_feedback_is_the_undelayed_force_the_plant_is_not(robot, literal):

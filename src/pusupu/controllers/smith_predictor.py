@@ -28,6 +28,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..errors import DivergenceError, InputError, PusupuError
 from .base import Controller
@@ -372,10 +373,18 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
 
 
 def spectral_radius(system: DiscreteStateSpace) -> float:
-    """Largest eigenvalue modulus of A (the model is asymptotically stable iff it is < 1)."""
+    """Largest eigenvalue modulus of A (the model is asymptotically stable iff it is < 1).
+
+    LAPACK runs on one BLAS thread: a delay loop's A (hundreds of states, almost all of them
+    a shift register) is too small to gain from more, and on a shared machine threaded
+    OpenBLAS took 6-10x longer (measured 2026-12-24, docs/core.md); one thread also makes the
+    value independent of the machine's core count (a delay loop's clustered eigenvalues are
+    ill-conditioned: the thread count moved the 11th digit).
+    """
     if system.n_states == 0:
         return 0.0
-    return float(np.max(np.abs(np.linalg.eigvals(system.a))))
+    with threadpool_limits(limits=1, user_api="blas"):
+        return float(np.max(np.abs(np.linalg.eigvals(system.a))))
 
 
 @dataclass(frozen=True)

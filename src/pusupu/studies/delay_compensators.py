@@ -51,7 +51,13 @@ from ..controllers.smith_model import branch6_linear_model
 from ..controllers.smith_predictor import closed_loop, spectral_radius
 from ..description.robot import Robot
 from ..errors import DivergenceError, InputError
-from ..simulation import SimulationResult, SimulationSettings, run_metrics, simulate
+from ..simulation import (
+    ScenarioFailure,
+    SimulationResult,
+    SimulationSettings,
+    run_metrics,
+    simulate_many,
+)
 from .delay_limit import STEP, predicted_limit, tuned_robot
 
 #: K_I of the comparison as a multiple of the predicted limit [-] (the issue: 1.2-1.5).
@@ -268,26 +274,25 @@ def _linear_radius(robot: Robot, kp: float, ki: float, delay: float, dt: float,
                                        error_filter=c.error_filter))
 
 
-def _run(robot: Robot, s: SimulationSettings, engine: str | None
-         ) -> tuple[SimulationResult | None, str, SimulationResult | None]:
-    """(result or ``None`` if it diverged, the divergence message, what was recorded)."""
-    try:
-        r = simulate(robot, s, engine=engine if not _python_only(s) else None)
-    except DivergenceError as exc:
-        partial = exc.partial if isinstance(exc.partial, SimulationResult) else None
-        return None, str(exc), partial
-    return r, "", r
+def _outcome(entry: SimulationResult | ScenarioFailure
+             ) -> tuple[SimulationResult | None, str, SimulationResult | None]:
+    """(result or ``None`` if it diverged, the divergence message, what was recorded).
 
-
-def _python_only(s: SimulationSettings) -> bool:
-    from ..simulation.engines import core_lacks
-
-    return bool(core_lacks(s))
+    Raises:
+        Exception: What a scenario raised other than a divergence (bad settings, say).
+    """
+    if isinstance(entry, SimulationResult):
+        return entry, "", entry
+    if not isinstance(entry.error, DivergenceError):
+        raise entry.error
+    partial = entry.error.partial
+    return None, str(entry.error), partial if isinstance(partial, SimulationResult) else None
 
 
 def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings | None = None,
                       compensators: tuple[Compensator, ...] = COMPENSATORS,
-                      bite: float = BITE, engine: str | None = None) -> CompensatorStudy:
+                      bite: float = BITE, engine: str | None = None,
+                      ki_limit_predicted: float | None = None) -> CompensatorStudy:
     """Each compensator on force-PI at ``bite`` times the predicted K_I limit.
 
     Args:
@@ -299,8 +304,12 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
             run holds the robot for :data:`STEP_DURATION`.
         compensators: What to compare.
         bite: K_I over the predicted limit [-].
-        engine: Closed-loop engine; a compensator the compiled engine lacks (the filtered
-            predictor) runs in the Python engine whatever is asked.
+        engine: Closed-loop engine (``None``: the default). The 2 x len(compensators) runs
+            go through :func:`~pusupu.simulation.simulate_many` (threads; each run's numbers
+            are those of its single :func:`~pusupu.simulation.simulate` call).
+        ki_limit_predicted: The predicted K_I limit [1/s] at this delay, K_P and dt when the
+            caller has it (:func:`~pusupu.studies.delay_limit.delay_limit_study`'s);
+            ``None``: computed here (:func:`~pusupu.studies.delay_limit.predicted_limit`).
 
     Raises:
         InputError: A delay <= 0.
@@ -310,15 +319,19 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
     b = base if base is not None else SimulationSettings()
     b = dataclasses.replace(b, excitation6=None, delay_channel="command")
     kp = robot.params.controller.force_kp
-    limit = predicted_limit(robot, kp, delay, b.dt)
+    limit = (predicted_limit(robot, kp, delay, b.dt) if ki_limit_predicted is None
+             else float(ki_limit_predicted))
     ki = bite * limit
     tuned = tuned_robot(robot, kp, ki)
     step_base = dataclasses.replace(b, trajectory="hold", duration=STEP_DURATION,
                                     excitation6=STEP)
+    runs = [c.settings(base_, delay) for c in compensators for base_ in (b, step_base)]
+    entries = simulate_many(tuned, runs, engine=engine)
+    radii: dict[tuple, float] = {}  # the preview changes no loop: its rows share a radius
     rows = []
-    for c in compensators:
-        traj, traj_err, _ = _run(tuned, c.settings(b, delay), engine)
-        step, step_err, recorded = _run(tuned, c.settings(step_base, delay), engine)
+    for i, c in enumerate(compensators):
+        traj, traj_err, _ = _outcome(entries[2 * i])
+        step, step_err, recorded = _outcome(entries[2 * i + 1])
         st, sr = np.zeros(0), np.zeros(0)
         if recorded is not None:
             e = recorded.forces_actual[:, 5] - recorded.forces_theory[:, 5]
@@ -333,8 +346,11 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
             E, internal = m.E, m.peak_internal_force
         else:
             E, internal = np.full(6, np.nan), math.nan
+        loop = (c.smith, c.delay_ratio, c.gain_ratio, c.error_filter) if c.smith else ()
+        if loop not in radii:
+            radii[loop] = _linear_radius(robot, kp, ki, delay, b.dt, c)
         rows.append(CompensatorRow(
-            compensator=c, spectral_radius=_linear_radius(robot, kp, ki, delay, b.dt, c),
+            compensator=c, spectral_radius=radii[loop],
             trajectory_completed=traj is not None, E=E, peak_internal_force=internal,
             trajectory_error=traj_err, step_completed=step is not None, settling_time=settle,
             peak_step_error=peak, step_error=step_err, step_t=st, step_response=sr))

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -235,17 +236,28 @@ def delay_limit_study(robot: Robot, delay: float = 0.2, kp: float | None = None,
     kp = robot.params.controller.force_kp if kp is None else float(kp)
     quarter = math.pi / (2.0 * delay)
     predicted = predicted_limit(robot, kp, delay, b.dt)
-    hi_sim = 2.0 * predicted
-    while not _growth(robot, kp, hi_sim, delay, b, engine)[2]:
-        hi_sim *= 1.5
-        if hi_sim > 100.0 * quarter:
-            raise InputError(f"delay_limit_study: the simulated loop is stable up to K_I = "
-                             f"{hi_sim:g}")
-    simulated = _bisect(lambda ki: _growth(robot, kp, ki, delay, b, engine)[2], 0.0, hi_sim)
     gains = sweep if sweep is not None else (robot.params.controller.force_ki,
                                              *(f * quarter for f in (0.5, 1.0, 1.5, 2.0)))
+    # The sweep's runs are independent of the bisection's chain: one worker thread runs them
+    # beside it (the compiled loop releases the GIL; each run is its single simulate() call).
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pusupu-sweep") as pool:
+        sweep_runs = [pool.submit(_growth, robot, kp, ki, delay, b, engine) for ki in gains]
+        try:
+            hi_sim = 2.0 * predicted
+            while not _growth(robot, kp, hi_sim, delay, b, engine)[2]:
+                hi_sim *= 1.5
+                if hi_sim > 100.0 * quarter:
+                    raise InputError(f"delay_limit_study: the simulated loop is stable up to "
+                                     f"K_I = {hi_sim:g}")
+            simulated = _bisect(lambda ki: _growth(robot, kp, ki, delay, b, engine)[2], 0.0,
+                                hi_sim)
+        except BaseException:
+            for f in sweep_runs:
+                f.cancel()
+            raise
+        growths = [f.result() for f in sweep_runs]
     rows = tuple(MarginRow(float(ki), *_margins(robot, kp, ki, delay),
-                           _radius(robot, kp, ki, delay, b.dt),
-                           *_growth(robot, kp, ki, delay, b, engine)) for ki in gains)
+                           _radius(robot, kp, ki, delay, b.dt), *g)
+                 for ki, g in zip(gains, growths, strict=True))
     return DelayLimitStudy(delay=float(delay), kp=kp, ki_limit_predicted=predicted,
                            ki_limit_simulated=simulated, quarter_wave=quarter, rows=rows)

@@ -362,9 +362,9 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         compensators: Compensators to compare on force-PI above that limit
             (:func:`~pusupu.studies.delay_compensators.compensator_study`; e.g.
             :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 45 s); ``()``: none.
-        paper_literal: Also rerun the first mode's delay + Smith case in the Python engine
-            with the PI's feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`),
-            for the study's controller and for force-PI.
+        paper_literal: Also rerun the first mode's delay + Smith case with the PI's
+            feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`), for the
+            study's controller and for force-PI.
 
     Returns:
         The study. The robustness rows are the study's controller's when its loop passes
@@ -383,12 +383,14 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
     limit = (delay_limit_study(robot, delay, base=dataclasses.replace(base, duration=None),
                                engine=engine) if stability_limit and delay > 0 else None)
     comp = (compensator_study(robot, delay, base=base, compensators=compensators,
-                              engine=engine) if compensators and delay > 0 else None)
+                              engine=engine, ki_limit_predicted=None if limit is None
+                              else limit.ki_limit_predicted)
+            if compensators and delay > 0 else None)
     traces: tuple[FeedbackTrace, ...] = ()
     if paper_literal and delay > 0:
         first = dataclasses.replace(base, delay=delay, smith=True, delay_initial=modes[0])
         traces = tuple(feedback_trace(robot, dataclasses.replace(first, controller=c),
-                                      branch6_model)
+                                      branch6_model, engine=engine)
                        for c in dict.fromkeys((controller, "force-pi")))
     return SmithStudy(delay=delay, scenarios=scenarios, robustness=rob,
                       model_check=check_branch6_model(robot, dt=dt, engine=engine), limit=limit,

@@ -9,26 +9,27 @@ signal the PI is fed back,
 
 the model's undelayed force plus the model error. The paper's Fig. 14, "the same as Fig. 10b
 which is without lag", is what this signal would look like; :func:`feedback_trace` runs a
-scenario in the Python engine's closed loop and reads :math:`y_{fb}` of every recorded control
-instant from the predictor (:attr:`~pusupu.controllers.SmithPredictor.feedback`), beside the
-plant's own result.
+scenario with the predictor's feedback recorded (``Scenario.record_feedback``: both engines
+record :math:`y_{fb}` and :math:`\hat y` of every recorded control instant, the values of
+:attr:`~pusupu.controllers.SmithPredictor.feedback` and ``model_output``), beside the plant's
+own result and the undelayed run, the two runs on two threads.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..controllers.smith_predictor import SmithPredictor
 from ..description.robot import Robot
-from ..errors import DivergenceError, InputError
+from ..errors import InputError
+from ..force_models import default_branch6_model
 from ..simulation import SimulationResult, SimulationSettings, build_scenario, simulate
-from ..simulation.engines.python import ClosedLoop
-from ..simulation.recording import Divergence
-from ..simulation.run import assemble, describe
+from ..simulation.engines import get_engine, resolve_engine
+from ..simulation.run import finish
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,8 +37,8 @@ class FeedbackTrace:
     r"""A run with the Smith predictor's feedback recorded.
 
     Attributes:
-        result: The run, as :func:`~pusupu.simulation.simulate` with the Python engine
-            returns it.
+        result: The run, as :func:`~pusupu.simulation.simulate` returns it (the same
+            numbers: recording the feedback changes none).
         t: Control instants of the feedback samples (K,) [s]: every recorded instant but the
             last (the feedback at t_k is formed from the force measured at t_k, in the step
             that follows).
@@ -65,17 +66,19 @@ class FeedbackTrace:
                                                   - self.result.forces_actual[:k, 5])}
 
 
-def feedback_trace(robot: Robot, settings: SimulationSettings,
-                   branch6_model=None) -> FeedbackTrace:
+def feedback_trace(robot: Robot, settings: SimulationSettings, branch6_model=None,
+                   engine: str | None = None) -> FeedbackTrace:
     """Run ``settings`` (with a Smith predictor) and record the PI's feedback, Eq. (47)'s output.
 
     Args:
         robot: The robot.
-        settings: A run with ``smith = True`` on the Pinocchio plant.
+        settings: A run with ``smith = True``.
         branch6_model: The T–S feedback model for fuzzy-PI (``None``: the default fit).
+        engine: Closed-loop engine (``None``: the default for the settings), for both runs.
 
     Returns:
-        The trace, with the same scenario run without the delay and the predictor beside it.
+        The trace, with the same scenario run without the delay and the predictor beside it
+        (on a second thread).
 
     Raises:
         InputError: No Smith predictor in ``settings``.
@@ -84,33 +87,20 @@ def feedback_trace(robot: Robot, settings: SimulationSettings,
     if not settings.smith:
         raise InputError("feedback_trace: the settings have no Smith predictor (smith = false);"
                          " without one the PI's feedback is the measurement itself")
-    wall0 = time.perf_counter()
-    sc = build_scenario(robot, settings, branch6_model)
-    loop = ClosedLoop(sc)
-    smith = loop.branch6_controller
-    assert isinstance(smith, SmithPredictor)
-    every = sc.record_every
-    t, fb, yhat = [], [], []
-    divergence: Divergence | None = None
-    try:
-        while loop.k < sc.n_steps:
-            k = loop.k
-            loop.step()
-            if k % every == 0:
-                t.append(k * sc.dt)
-                fb.append(float(smith.feedback[0]))
-                yhat.append(float(smith.model_output[0]))
-    except Divergence as div:
-        divergence = div
-    finally:
-        loop.plant.close()
-    out = loop.output(divergence)
-    result = assemble(sc, out, time.perf_counter() - wall0)
-    if divergence is not None:
-        raise DivergenceError(describe(sc, divergence)[0], time=divergence.time,
-                              quantity=describe(sc, divergence)[1], partial=result)
-    free = simulate(robot, dataclasses.replace(settings, delay=0.0, smith=False,
-                                               smith_filter=0.0, delay_preview=False),
-                    branch6_model)
-    return FeedbackTrace(result=result, t=np.array(t), feedback=np.array(fb),
-                         model_output=np.array(yhat), undelayed=free)
+    name = resolve_engine(engine, settings)
+    run_engine = get_engine(name)
+    free_settings = dataclasses.replace(settings, delay=0.0, smith=False, smith_filter=0.0,
+                                        delay_preview=False)
+    if branch6_model is None and settings.controller == "fuzzy-pi":
+        default_branch6_model(robot)  # fitted (and cached) once, before the threads read it
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pusupu-free") as pool:
+        free_run = pool.submit(simulate, robot, free_settings, branch6_model, engine=engine)
+        wall0 = time.perf_counter()
+        sc = dataclasses.replace(build_scenario(robot, settings, branch6_model),
+                                 record_feedback=True)
+        out = run_engine(sc, False)
+        result = finish(sc, out, time.perf_counter() - wall0)  # DivergenceError if it diverged
+        undelayed = free_run.result()
+    return FeedbackTrace(result=result, t=out.t[:out.feedback.size].copy(),
+                         feedback=out.feedback, model_output=out.model_output,
+                         undelayed=undelayed)
