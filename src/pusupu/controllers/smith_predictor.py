@@ -24,6 +24,7 @@ perfect model (zero model error), the whole reference response are the plain pre
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -372,6 +373,9 @@ def closed_loop(plant: DiscreteStateSpace, controller: DiscreteStateSpace, plant
                               plant.dt)
 
 
+_ONE_BLAS_THREAD = threading.Lock()
+
+
 def spectral_radius(system: DiscreteStateSpace) -> float:
     """Largest eigenvalue modulus of A (the model is asymptotically stable iff it is < 1).
 
@@ -379,11 +383,13 @@ def spectral_radius(system: DiscreteStateSpace) -> float:
     a shift register) is too small to gain from more, and on a shared machine threaded
     OpenBLAS took 6-10x longer (measured 2026-12-24, docs/core.md); one thread also makes the
     value independent of the machine's core count (a delay loop's clustered eigenvalues are
-    ill-conditioned: the thread count moved the 11th digit).
+    ill-conditioned: the thread count moved the 11th digit). The limit is process-wide and
+    threadpoolctl's contexts do not nest across threads, so calls from several threads take
+    turns.
     """
     if system.n_states == 0:
         return 0.0
-    with threadpool_limits(limits=1, user_api="blas"):
+    with _ONE_BLAS_THREAD, threadpool_limits(limits=1, user_api="blas"):
         return float(np.max(np.abs(np.linalg.eigvals(system.a))))
 
 

@@ -54,14 +54,13 @@ class SimulationSettings:
             (Simulink's Transport Delay default: no branch-6 force for the first tau seconds).
         delay_channel: Where the delay sits: ``"command"`` (between the force law and the
             actuator, the paper's Fig. 8) or ``"measurement"`` (between the feedback, the force
-            sensor's reading or the T–S estimate, and the force law). The Python engine runs
-            the measurement channel.
+            sensor's reading or the T–S estimate, and the force law).
         smith: Wrap the force controller in a Smith predictor.
         smith_delay_ratio: Model delay / true delay of the predictor [-].
         smith_gain_ratio: Model gain / true gain of the predictor [-].
         smith_filter: Time constant T_f of the *filtered* Smith predictor's first-order
             low-pass on the model error (Normey-Rico and Camacho), [s]; 0 (default) is the
-            plain predictor. Needs ``smith``; the Python engine runs it.
+            plain predictor. Needs ``smith``.
         delay_preview: Send the branch-6 feed-forward (F6*, and the inertia term) early by the
             (model) delay: the trajectory is planned, so its theoretical force is known ahead.
             With the Smith predictor the previewed F6* is also the PI's reference (the
