@@ -24,7 +24,10 @@ engines' own arithmetic. Why the tolerances hold (docs/core.md):
   compiled Kane terms, but numpy's BLAS/LAPACK form J^T A J and solve the 5x5 system where the
   C++ loops, and the Python plant reports the pose x where the C++ engine reads it back from
   the middle branch's joints (middle_pose, 1 ulp): the same few-ulp-per-step differences, held
-  by the same stable loop, so the same ``REL_TOL``.
+  by the same stable loop, so the same ``REL_TOL``;
+* the delay in the measurement channel, the filtered predictor and the recorded y_fb, y-hat
+  (issue 28) add operations, not new sums: the same ``REL_TOL`` (measured worst 3.5e-12, the
+  predictor's y-hat, docs/core.md).
 """
 
 from __future__ import annotations
