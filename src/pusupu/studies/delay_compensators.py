@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -274,6 +275,11 @@ def _linear_radius(robot: Robot, kp: float, ki: float, delay: float, dt: float,
                                        error_filter=c.error_filter))
 
 
+def _loop(c: Compensator) -> tuple:
+    """What of a compensator the linear loop depends on (the preview changes no loop)."""
+    return (c.delay_ratio, c.gain_ratio, c.error_filter) if c.smith else ()
+
+
 def _outcome(entry: SimulationResult | ScenarioFailure
              ) -> tuple[SimulationResult | None, str, SimulationResult | None]:
     """(result or ``None`` if it diverged, the divergence message, what was recorded).
@@ -326,8 +332,15 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
     step_base = dataclasses.replace(b, trajectory="hold", duration=STEP_DURATION,
                                     excitation6=STEP)
     runs = [c.settings(base_, delay) for c in compensators for base_ in (b, step_base)]
-    entries = simulate_many(tuned, runs, engine=engine)
-    radii: dict[tuple, float] = {}  # the preview changes no loop: its rows share a radius
+    loops: dict[tuple, Compensator] = {}  # the preview changes no loop: its rows share one
+    for c in compensators:
+        loops.setdefault(_loop(c), c)
+    # The linear radii (LAPACK, without the GIL) on a thread beside the runs.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pusupu-radii") as pool:
+        radii_job = pool.submit(lambda: {key: _linear_radius(robot, kp, ki, delay, b.dt, c)
+                                         for key, c in loops.items()})
+        entries = simulate_many(tuned, runs, engine=engine)
+        radii = radii_job.result()
     rows = []
     for i, c in enumerate(compensators):
         traj, traj_err, _ = _outcome(entries[2 * i])
@@ -346,11 +359,8 @@ def compensator_study(robot: Robot, delay: float = 0.2, base: SimulationSettings
             E, internal = m.E, m.peak_internal_force
         else:
             E, internal = np.full(6, np.nan), math.nan
-        loop = (c.smith, c.delay_ratio, c.gain_ratio, c.error_filter) if c.smith else ()
-        if loop not in radii:
-            radii[loop] = _linear_radius(robot, kp, ki, delay, b.dt, c)
         rows.append(CompensatorRow(
-            compensator=c, spectral_radius=radii[loop],
+            compensator=c, spectral_radius=radii[_loop(c)],
             trajectory_completed=traj is not None, E=E, peak_internal_force=internal,
             trajectory_error=traj_err, step_completed=step is not None, settling_time=settle,
             peak_step_error=peak, step_error=step_err, step_t=st, step_response=sr))

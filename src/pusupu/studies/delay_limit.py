@@ -134,7 +134,10 @@ def _margins(robot: Robot, kp: float, ki: float, delay: float) -> tuple[float, f
     A, b, c, d = branch6_continuous(robot)
     w = np.logspace(-3, 4, 4000)
     eye = np.eye(A.shape[0])
-    g = np.array([(c @ np.linalg.solve(1j * x * eye - A, b) + d)[0, 0] for x in w])
+    # One batched solve over the frequencies (numpy calls the same gesv per matrix).
+    g = (c @ np.linalg.solve(1j * w[:, None, None] * eye - A, np.broadcast_to(b, (w.size,
+                                                                               *b.shape)))
+         + d)[:, 0, 0]
     loop = (kp + ki / (1j * w)) * g * np.exp(-1j * w * delay)
     mag = np.abs(loop)
     cross = np.flatnonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -371,17 +372,21 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         through the delay, else force-PI's (:func:`passes_through_delay`).
     """
     base = as_settings(base, "base")
-    scenarios = {m: delay_study(robot, controller, delay, m, base=base,
-                                branch6_model=branch6_model, with_preview=(i == 0),
-                                engine=engine)
-                 for i, m in enumerate(modes)}
     rob_controller = (controller if passes_through_delay(
         dataclasses.replace(base, controller=controller)) else "force-pi")
-    rob = robustness(robot, rob_controller, delay, delay_ratios, gain_ratios, base=base,
-                     branch6_model=branch6_model, engine=engine)
+    # The limit's bisection is a chain of single runs: a thread runs it beside the others.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pusupu-limit") as pool:
+        limit_job = (pool.submit(delay_limit_study, robot, delay,
+                                 base=dataclasses.replace(base, duration=None), engine=engine)
+                     if stability_limit and delay > 0 else None)
+        scenarios = {m: delay_study(robot, controller, delay, m, base=base,
+                                    branch6_model=branch6_model, with_preview=(i == 0),
+                                    engine=engine)
+                     for i, m in enumerate(modes)}
+        rob = robustness(robot, rob_controller, delay, delay_ratios, gain_ratios, base=base,
+                         branch6_model=branch6_model, engine=engine)
+        limit = limit_job.result() if limit_job is not None else None
     dt = base.dt
-    limit = (delay_limit_study(robot, delay, base=dataclasses.replace(base, duration=None),
-                               engine=engine) if stability_limit and delay > 0 else None)
     comp = (compensator_study(robot, delay, base=base, compensators=compensators,
                               engine=engine, ki_limit_predicted=None if limit is None
                               else limit.ki_limit_predicted)
