@@ -487,10 +487,10 @@ def _smith_args(p: argparse.ArgumentParser) -> None:
     _delay_options(p, 0.2)
     p.add_argument("--no-limit", action="store_true",
                    help="skip force-PI's K_I stability limit at the delay (predicted from the "
-                   "linear branch-6 loop and simulated; about 3 s)")
+                   "linear branch-6 loop and simulated; about 1-3 s)")
     p.add_argument("--no-compensators", action="store_true",
                    help="skip the compensators compared on force-PI above that limit (none, "
-                   "preview, Smith, mismatched and filtered Smith; about 7 s)")
+                   "preview, Smith, mismatched and filtered Smith; about 2-7 s)")
     p.add_argument("--no-paper-literal", action="store_true",
                    help="skip the paper-literal Fig. 14: the delay + Smith run again with "
                    "the PI's predictor-augmented feedback recorded")

@@ -359,10 +359,10 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
         engine: Closed-loop engine (``None``: the default for the settings' plant).
         stability_limit: Also find force-PI's K_I stability limit at ``delay`` (predicted and
-            simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 3 s).
+            simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 1-3 s).
         compensators: Compensators to compare on force-PI above that limit
             (:func:`~pusupu.studies.delay_compensators.compensator_study`; e.g.
-            :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 7 s); ``()``: none.
+            :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 2-7 s); ``()``: none.
         paper_literal: Also rerun the first mode's delay + Smith case with the PI's
             feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`), for the
             study's controller and for force-PI.
