@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -358,37 +359,43 @@ def smith_study(robot: Robot, controller: str = "fuzzy-pi", delay: float = 0.2,
         branch6_model: T–S feedback model for fuzzy-PI (``None``: the default fit).
         engine: Closed-loop engine (``None``: the default for the settings' plant).
         stability_limit: Also find force-PI's K_I stability limit at ``delay`` (predicted and
-            simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 10 s).
+            simulated, :func:`~pusupu.studies.delay_limit.delay_limit_study`; about 1-3 s).
         compensators: Compensators to compare on force-PI above that limit
             (:func:`~pusupu.studies.delay_compensators.compensator_study`; e.g.
-            :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 45 s); ``()``: none.
-        paper_literal: Also rerun the first mode's delay + Smith case in the Python engine
-            with the PI's feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`),
-            for the study's controller and for force-PI.
+            :data:`~pusupu.studies.delay_compensators.COMPENSATORS`, about 2-7 s); ``()``: none.
+        paper_literal: Also rerun the first mode's delay + Smith case with the PI's
+            feedback recorded (:func:`~pusupu.studies.smith_feedback.feedback_trace`), for the
+            study's controller and for force-PI.
 
     Returns:
         The study. The robustness rows are the study's controller's when its loop passes
         through the delay, else force-PI's (:func:`passes_through_delay`).
     """
     base = as_settings(base, "base")
-    scenarios = {m: delay_study(robot, controller, delay, m, base=base,
-                                branch6_model=branch6_model, with_preview=(i == 0),
-                                engine=engine)
-                 for i, m in enumerate(modes)}
     rob_controller = (controller if passes_through_delay(
         dataclasses.replace(base, controller=controller)) else "force-pi")
-    rob = robustness(robot, rob_controller, delay, delay_ratios, gain_ratios, base=base,
-                     branch6_model=branch6_model, engine=engine)
+    # The limit's bisection is a chain of single runs: a thread runs it beside the others.
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pusupu-limit") as pool:
+        limit_job = (pool.submit(delay_limit_study, robot, delay,
+                                 base=dataclasses.replace(base, duration=None), engine=engine)
+                     if stability_limit and delay > 0 else None)
+        scenarios = {m: delay_study(robot, controller, delay, m, base=base,
+                                    branch6_model=branch6_model, with_preview=(i == 0),
+                                    engine=engine)
+                     for i, m in enumerate(modes)}
+        rob = robustness(robot, rob_controller, delay, delay_ratios, gain_ratios, base=base,
+                         branch6_model=branch6_model, engine=engine)
+        limit = limit_job.result() if limit_job is not None else None
     dt = base.dt
-    limit = (delay_limit_study(robot, delay, base=dataclasses.replace(base, duration=None),
-                               engine=engine) if stability_limit and delay > 0 else None)
     comp = (compensator_study(robot, delay, base=base, compensators=compensators,
-                              engine=engine) if compensators and delay > 0 else None)
+                              engine=engine, ki_limit_predicted=None if limit is None
+                              else limit.ki_limit_predicted)
+            if compensators and delay > 0 else None)
     traces: tuple[FeedbackTrace, ...] = ()
     if paper_literal and delay > 0:
         first = dataclasses.replace(base, delay=delay, smith=True, delay_initial=modes[0])
         traces = tuple(feedback_trace(robot, dataclasses.replace(first, controller=c),
-                                      branch6_model)
+                                      branch6_model, engine=engine)
                        for c in dict.fromkeys((controller, "force-pi")))
     return SmithStudy(delay=delay, scenarios=scenarios, robustness=rob,
                       model_check=check_branch6_model(robot, dt=dt, engine=engine), limit=limit,
