@@ -576,12 +576,13 @@ def _write(rep: Reproduction, folder: OutputFolder,
     t0 = time.perf_counter()
     # The figures are drawn on worker processes from here on, beside the animation.
     with FigureJob(rep, out).start() as figures:
-        return _write_rest(rep, folder, say, total, stage_s, results, figures, t0)
+        return _write_rest(rep, folder, say, total, stage_s, results, figures, t0,
+                           calibration)
 
 
 def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], None],
                 total: int, stage_s: dict[str, float], results: dict, figures: FigureJob,
-                t0: float) -> dict:
+                t0: float, calibration: str | Path | None) -> dict:
     out = folder.path
     fuzzy = rep.controllers.runs["fuzzy-pi"]
     info = export_html(rep.robot, fuzzy.t, fuzzy.pose_actual, fuzzy.forces_actual,
