@@ -13,6 +13,7 @@ import pytest
 from pusupu.cli import main
 from pusupu.description.trajectory import reference_trajectory
 from pusupu.dynamics import KaneModel
+from pusupu.errors import InputError
 from pusupu.force_data import identification_sets
 from pusupu.identification.exceptions import IdentificationError
 from pusupu.identification.lpv import LPVFuzzyModel
@@ -42,6 +43,9 @@ SG_ACC_RTOL = 1.5e-2
 FILTER_BIAS_N = 5e-3
 #: Round-off of a linear identity over Kane's forces of ~1e3 N [N].
 ROUNDOFF_N = 1e-9
+#: Round-off between the compiled and the numpy Kane, relative to a column's largest value [-]
+#: (measured 2.4e-15).
+COLUMN_RTOL = 1e-12
 
 
 def _log(robot, path, traj=None, columns=None):
@@ -69,6 +73,19 @@ def test_regressor_columns_sum_to_the_kane_model(robot):
                                                                     ds.vel[::7], ds.acc[::7])
     assert Y.shape[2] == len(PARAMETER_NAMES)
     np.testing.assert_allclose(Y @ nominal_parameters(robot), rhs, atol=ROUNDOFF_N)
+
+
+def test_regressor_compiled_columns_equal_the_numpy_ones(robot):
+    """Every column and G from the compiled Kane equal the numpy model's to round-off."""
+    ds = identification_sets(robot).test.parts[0]
+    states = (ds.poses[::7], ds.vel[::7], ds.acc[::7])
+    Y, G = kane_regressor(robot, *states)
+    Y_np, G_np = kane_regressor(robot, *states, engine="numpy")
+    scale = np.abs(Y_np).max(axis=(0, 1))  # each column's own size (units differ)
+    np.testing.assert_allclose(Y / scale, Y_np / scale, atol=COLUMN_RTOL)
+    np.testing.assert_allclose(G, G_np, atol=COLUMN_RTOL)
+    with pytest.raises(InputError, match="numpy"):
+        kane_regressor(robot, *states, engine="fortran")
 
 
 def test_physics_fit_is_blind_to_the_internal_force_and_recovers_the_parameters(robot):

@@ -4,8 +4,9 @@ Kane's equation (31) reads :math:`J_H^T F = Q(q, \dot q, \ddot q; \theta)` with 
 every mass, inertia and friction coefficient :math:`\theta` (gravity multiplies the masses; no
 term is free of a parameter). So :math:`J_H^T F = Y(q, \dot q, \ddot q)\,\theta`, and a column
 of Y is the Kane right-hand side with that parameter 1 and every other 0 (computed here by the
-numpy Kane model with its constants set so, not by a second hand-written derivation; the
-column sum with the nominal values equals the Kane model's own F', tested).
+Kane model with its constants set so, the compiled one by default or the numpy one, not by a
+second hand-written derivation; the column sum with the nominal values equals the Kane model's
+own F', tested).
 
 What is fitted is the generalised force :math:`J_H^T F` (5 per sample): the redundant robot's
 internal force along n (the null vector of :math:`J_H^T`) cancels there, so the fit does not
@@ -27,7 +28,8 @@ import numpy as np
 import scipy.linalg
 
 from .description.robot import Robot
-from .dynamics.kane import KaneModel
+from .dynamics.kane import ENGINES, KaneModel
+from .errors import InputError
 from .identification.exceptions import IdentificationError
 
 #: The dynamic parameters, in column order, with their units.
@@ -122,7 +124,7 @@ class _UnitKane(KaneModel):
 
 
 def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
-                   acc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                   acc: np.ndarray, engine: str = "core") -> tuple[np.ndarray, np.ndarray]:
     r"""The regressor Y (N, 5, p) and G = J_H^T (N, 5, 6) of a batch of states.
 
     :math:`J_H^T F = Y \theta` for the slider forces F (N, 6) of a robot whose parameters are
@@ -135,18 +137,36 @@ def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
         pose: Poses (N, 5) [m, rad].
         vel: Task rates (N, 5) [m/s, rad/s].
         acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+        engine: ``"core"``: each column from the compiled Kane model built with the unit
+            constants (one C++ loop per column, ~20x faster); ``"numpy"``: from the numpy
+            model. The same numbers to round-off (``tests/test_measured_identification.py``).
 
     Returns:
         (Y, G).
+
+    Raises:
+        InputError: An unknown ``engine``.
+        WorkspaceError: A state outside the workspace (checked once, on the nominal model).
     """
+    if engine not in ENGINES:
+        raise InputError(f"kane_regressor engine: expected one of {ENGINES}, got {engine!r}")
     unit = _UnitKane(robot)
     cols = []
-    G = mot = None
-    for name in PARAMETER_NAMES[:-3]:
-        G, rhs, mot = unit.only(name).generalized_forces(pose, vel, acc)
-        cols.append(rhs)
-    assert G is not None and mot is not None
-    for s in (mot.sliders_ddot, mot.sliders_dot, np.tanh(mot.sliders_dot / COULOMB_SPEED)):
+    if engine == "numpy":
+        G = mot = None
+        for name in PARAMETER_NAMES[:-3]:
+            G, rhs, mot = unit.only(name).generalized_forces(pose, vel, acc)
+            cols.append(rhs)
+        assert G is not None and mot is not None
+        s_dot, s_ddot = mot.sliders_dot, mot.sliders_ddot
+    else:
+        nominal = KaneModel(robot)
+        G = nominal.inverse_dynamics(pose, vel, acc).G  # the workspace check, once
+        batch = [np.ascontiguousarray(x, dtype=float).reshape(-1, 5) for x in (pose, vel, acc)]
+        for name in PARAMETER_NAMES[:-3]:
+            cols.append(unit.only(name)._compiled().inverse_dynamics(*batch, None, None)[1])
+        _, s_dot, s_ddot = nominal.slider_motion(*batch)
+    for s in (s_ddot, s_dot, np.tanh(s_dot / COULOMB_SPEED)):
         cols.append(np.einsum("nij,nj->ni", G, s))
     return np.stack(cols, axis=2), G
 
