@@ -24,6 +24,8 @@ from pusupu.errors import InputError
 from pusupu.simulation import PAPER_TABLE1, error_parts, parity_fit, run_metrics, simulate
 from pusupu.simulation.decomposition import SIGMA
 from pusupu.studies.claim_map import (
+    CLAIM_SLICE,
+    CLAIM_SLICE_PLANT,
     ClaimRow,
     claim_columns,
     claim_conclusion,
@@ -35,6 +37,10 @@ from pusupu.sweep import ClaimPoint, SpecError, SweepPoint, expand_points, parse
 
 #: Agreement of sums of the same numbers in another order (a few ulp of a ~100 N signal).
 SUM_RTOL = 1e-12
+#: Agreement of a run's mean E between the minimal and the Pinocchio plant [N] (measured
+#: 4.5e-3 N at most over the reproduction's slice; the plants differ by 8.5e-3 N in force at
+#: 1 ms, docs/simulation.md).
+PLANT_E_ATOL = 1e-2
 
 
 def _signals(seed: int, m: int = 500):
@@ -188,6 +194,24 @@ def test_claim_map_study_grid(robot):
         for e in ("feedforward", "current")]
     assert study.grid().shape == (2, 2) and all(r.ok for r in study.rows)
     assert json.loads(json.dumps(study.to_dict()))["conclusion"] == study.conclusion()
+
+
+def test_reproduction_claim_slice_plant_is_minimal_and_concludes_as_pinocchio(robot):
+    """The slice's plant is the minimal one, concluding as Pinocchio's where fuzzy-PI wins 0-6.
+
+    On a sub-slice where fuzzy-PI wins 0, 1 and 6 branches: the same sentences, the same wins.
+    """
+    assert CLAIM_SLICE_PLANT == "minimal"
+    axes = {"reading": ("model-feedback",), "sensor_bias": CLAIM_SLICE["sensor_bias"],
+            "friction_coulomb": CLAIM_SLICE["friction_coulomb"]}
+    fast, ref = (claim_map_study(robot, axes, SimulationSettings(plant=p))
+                 for p in (CLAIM_SLICE_PLANT, "pinocchio"))
+    assert fast.base.plant == "minimal" and ref.base.plant == "pinocchio"
+    assert fast.conclusion() == ref.conclusion()
+    assert np.array_equal(fast.grid("fuzzy_wins"), ref.grid("fuzzy_wins"))
+    assert len(set(ref.grid("fuzzy_wins").ravel())) > 1  # a conclusion with something to say
+    for name in ("E_T_mean", "E_P_mean"):
+        np.testing.assert_allclose(fast.grid(name), ref.grid(name), atol=PLANT_E_ATOL)
 
 
 def test_claim_spec_points_and_keys(robot):

@@ -23,6 +23,7 @@ from pusupu.physics_regressor import (
     PhysicsModel,
     kane_regressor,
     nominal_parameters,
+    parameter_forces,
 )
 from pusupu.sensor_log import SensorModels, measure, write_log
 from pusupu.simulation import SimulationSettings, simulate
@@ -41,6 +42,10 @@ SG_ACC_RTOL = 1.5e-2
 #: model in the loop [N]: the filter's ~1 % acceleration bias moves the fitted masses
 #: (measured 8e-4 N).
 FILTER_BIAS_N = 5e-3
+#: Relative agreement of the in-loop study's scores between the minimal and the Pinocchio
+#: plant with the same models [-] (measured 1.2e-5 on the physics and Kane rows, 2.3e-3 on
+#: the data-only feedback runs).
+PLANT_AGREEMENT = 1e-3
 #: Round-off of a linear identity over Kane's forces of ~1e3 N [N].
 ROUNDOFF_N = 1e-9
 #: Round-off between the compiled and the numpy Kane, relative to a column's largest value [-]
@@ -86,6 +91,21 @@ def test_regressor_compiled_columns_equal_the_numpy_ones(robot):
     np.testing.assert_allclose(G, G_np, atol=COLUMN_RTOL)
     with pytest.raises(InputError, match="numpy"):
         kane_regressor(robot, *states, engine="fortran")
+
+
+def test_parameter_forces_equal_the_regressor_columns_times_theta(robot):
+    """One Kane evaluation with constants theta gives G^T (G G^T)^-1 Y theta (any theta)."""
+    ds = identification_sets(robot).test.parts[0]
+    states = (ds.poses[::7], ds.vel[::7], ds.acc[::7])
+    rng = np.random.default_rng(3)
+    theta = nominal_parameters(robot) * rng.uniform(0.5, 1.5, len(PARAMETER_NAMES))
+    theta[-3:] = (0.3, 200.0, 5.0)  # reflected mass [kg], viscous [N s/m], Coulomb [N]
+    Y, G = kane_regressor(robot, *states, engine="numpy")
+    lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2), (Y @ theta)[..., None])[..., 0]
+    np.testing.assert_allclose(parameter_forces(robot, theta, *states),
+                               np.einsum("nji,nj->ni", G, lam), atol=ROUNDOFF_N)
+    with pytest.raises(InputError, match="theta"):
+        parameter_forces(robot, theta[:-1], *states)
 
 
 def test_physics_fit_is_blind_to_the_internal_force_and_recovers_the_parameters(robot):
@@ -338,7 +358,8 @@ def test_in_loop_with_the_nominal_plant_and_kane_logs_is_the_nominal_loop(robot,
     assert set(runs["data"]) == {"physics", "lpv", "ts", "affine"}
     assert set(runs["-"]["kane"]) == {"feedforward", "feedback"}
     nominal = runs["-"]["kane"]["feedforward"]
-    own = run_metrics(simulate(robot, SimulationSettings(controller="force-pi")))
+    own = run_metrics(simulate(robot, SimulationSettings(
+        controller="force-pi", plant=d["in_loop"]["plants"]["loop"])))  # the loop's plant
     np.testing.assert_allclose(nominal["E_nominal_N"], own.E, rtol=1e-12)
     # On the unchanged plant the plant's forces are the nominal ones.
     np.testing.assert_allclose(nominal["E_plant_N"], nominal["E_nominal_N"], rtol=1e-9)
@@ -377,3 +398,22 @@ def test_heavier_plant_identified_feedforward_lowers_branch6_E_and_noise_floor_g
     mass = st.identified["reference"].physics.estimates()["platform_mass"].value
     assert mass == pytest.approx(robot.params.inertia.platform_mass
                                  + PlantMismatch().tool(robot), rel=GOAL_MASS_RTOL)
+
+
+def test_in_loop_runs_on_the_minimal_plant_conclude_as_on_the_pinocchio_plant(robot):
+    """Same models, loop on each plant: the same goal, every score within PLANT_AGREEMENT."""
+    from pusupu.studies.identification_loop import LOOP_PLANT, TRAINING_RUNS, in_loop_study
+
+    fast = in_loop_study(robot, training=TRAINING_RUNS[:1], models=("kane", "physics"))
+    assert (fast.loop_plant, fast.log_plant) == (LOOP_PLANT, "pinocchio") == ("minimal",
+                                                                             "pinocchio")
+    ref = in_loop_study(robot, identified=fast.identified, models=("kane", "physics"),
+                        loop_plant="pinocchio")
+    assert ref.log_plant is None and fast.to_dict()["plants"]["loop"] == "minimal"
+    assert fast.goal() == ref.goal() == {"reference": True}
+    for s, by_m in ref.runs.items():
+        for m, by_r in by_m.items():
+            for r, run in by_r.items():
+                np.testing.assert_allclose(fast.runs[s][m][r].E_plant, run.E_plant,
+                                           rtol=PLANT_AGREEMENT, err_msg=f"{s} {m} {r}")
+

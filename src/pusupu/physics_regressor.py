@@ -94,32 +94,48 @@ def nominal_parameters(robot: Robot) -> np.ndarray:
     return np.array([float(values[k]) for k in PARAMETER_NAMES])
 
 
+#: The Kane model's constant set by each parameter (the platform inertia's six and
+#: ``link_inertia``, an array, are set apart).
+_ATTR = {"platform_mass": "_m_d", "slider_mass": "_m_h", "cross_mass": "_m_c",
+         "cross_inertia": "_i_c", "link_mass": "_m_l", "link_axial_inertia": "_ia_l",
+         "middle_upper_mass": "_m_zu", "middle_lower_mass": "_m_zl",
+         "middle_inertia": "_i_zu", "middle_axial_inertia": "_ia_z"}
+#: The parameters the Kane model's constants hold (the last three act on the sliders).
+KANE_PARAMETERS = PARAMETER_NAMES[:-3]
+
+
 class _UnitKane(KaneModel):
-    """The numpy Kane model with every dynamic constant zero but one (a regressor column)."""
+    """The Kane model with its dynamic constants set from parameter values (one 1: a column)."""
 
     def __init__(self, robot: Robot):
         super().__init__(robot, engine="numpy")
 
     def only(self, name: str) -> _UnitKane:
+        """Every constant zero but ``name``'s, 1 (the numpy model)."""
+        return self.set({name: 1.0})
+
+    def set(self, values: dict[str, float]) -> _UnitKane:
+        """Every constant zero but those of ``values`` (names of :data:`KANE_PARAMETERS`)."""
         z = 0.0
         self._m_d = self._m_h = self._m_l = self._ia_l = z
         self._m_zu = self._m_zl = self._i_zu = self._i_zl = self._ia_z = self._m_c = z
         self._i_c = z
         self._I_d = np.zeros((3, 3))
         self._i_l = np.zeros(6)
-        if name in _IJ:
-            i, j = _IJ[name]
-            self._I_d[i, j] = self._I_d[j, i] = 1.0
-        else:
-            attr = {"platform_mass": "_m_d", "slider_mass": "_m_h", "cross_mass": "_m_c",
-                    "cross_inertia": "_i_c", "link_mass": "_m_l",
-                    "link_axial_inertia": "_ia_l", "middle_upper_mass": "_m_zu",
-                    "middle_lower_mass": "_m_zl", "middle_inertia": "_i_zu",
-                    "middle_axial_inertia": "_ia_z"}
-            if name == "link_inertia":
-                self._i_l = np.ones(6)
+        for name, v in values.items():
+            if name in _IJ:
+                i, j = _IJ[name]
+                self._I_d[i, j] = self._I_d[j, i] = v
+            elif name == "link_inertia":
+                self._i_l = np.full(6, v)
             else:
-                setattr(self, attr[name], 1.0)
+                setattr(self, _ATTR[name], v)
+        self._core = None
+        return self
+
+    def compiled(self) -> _UnitKane:
+        """The compiled model with the constants as set (:meth:`inverse_dynamics` runs it)."""
+        self._core = self._compiled()
         return self
 
 
@@ -154,7 +170,7 @@ def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
     cols = []
     if engine == "numpy":
         G = mot = None
-        for name in PARAMETER_NAMES[:-3]:
+        for name in KANE_PARAMETERS:
             G, rhs, mot = unit.only(name).generalized_forces(pose, vel, acc)
             cols.append(rhs)
         assert G is not None and mot is not None
@@ -163,7 +179,7 @@ def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
         nominal = KaneModel(robot)
         G = nominal.inverse_dynamics(pose, vel, acc).G  # the workspace check, once
         batch = [np.ascontiguousarray(x, dtype=float).reshape(-1, 5) for x in (pose, vel, acc)]
-        for name in PARAMETER_NAMES[:-3]:
+        for name in KANE_PARAMETERS:
             cols.append(unit.only(name)._compiled().inverse_dynamics(*batch, None, None)[1])
         _, s_dot, s_ddot = nominal.slider_motion(*batch)
     for s in (s_ddot, s_dot, np.tanh(s_dot / COULOMB_SPEED)):
@@ -176,7 +192,10 @@ def parameter_forces(robot: Robot, theta: np.ndarray, pose: np.ndarray, vel: np.
     r"""Minimum-norm slider forces (N, 6) [N] of a robot whose parameters are ``theta``.
 
     :math:`F = G^T (G G^T)^{-1} Y \theta` with :math:`G = J_H^T`: the forces of
-    :math:`J_H^T F = Y \theta` with no component along n.
+    :math:`J_H^T F = Y \theta` with no component along n. :math:`Y \theta` is computed as
+    Kane's right-hand side with the constants ``theta`` (it is linear in them), one compiled
+    evaluation, plus the slider terms (reflected mass, friction) through G: the same as
+    :func:`kane_regressor`'s columns times ``theta``, to round-off (tested).
 
     Args:
         robot: The robot (its geometry; its masses are not used).
@@ -185,9 +204,21 @@ def parameter_forces(robot: Robot, theta: np.ndarray, pose: np.ndarray, vel: np.
         pose: Poses (N, 5) [m, rad].
         vel: Task rates (N, 5) [m/s, rad/s].
         acc: Task accelerations (N, 5) [m/s^2, rad/s^2].
+
+    Raises:
+        InputError: ``theta`` is not of shape (p,) or not finite.
+        WorkspaceError: A state outside the workspace.
     """
-    Y, G = kane_regressor(robot, pose, vel, acc)
-    Q = Y @ np.asarray(theta, dtype=float)
+    th = np.asarray(theta, dtype=float)
+    if th.shape != (len(PARAMETER_NAMES),) or not np.all(np.isfinite(th)):
+        raise InputError(f"theta: expected {len(PARAMETER_NAMES)} finite values in "
+                         f"PARAMETER_NAMES order, got shape {th.shape}")
+    kane = _UnitKane(robot).set(dict(zip(KANE_PARAMETERS, th[:-3], strict=True))).compiled()
+    res = kane.inverse_dynamics(pose, vel, acc)
+    G = res.G
+    _, s_dot, s_ddot = kane.slider_motion(pose, vel, acc)
+    f = th[-3] * s_ddot + th[-2] * s_dot + th[-1] * np.tanh(s_dot / COULOMB_SPEED)
+    Q = res.rhs + np.einsum("nij,nj->ni", G, f)
     lam = np.linalg.solve(G @ np.swapaxes(G, 1, 2), Q[..., None])[..., 0]
     return np.einsum("nji,nj->ni", G, lam)
 

@@ -18,6 +18,7 @@ docs/identification.md), one factorisation for the six outputs. Every rule of th
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 
@@ -31,10 +32,20 @@ LPV_RIDGE = 1e-7
 _PAIRS = tuple(itertools.combinations_with_replacement(range(5), 2))
 
 
+@functools.cache
+def _centres(k: int) -> np.ndarray:
+    """The k membership centres on [0, 1], read-only.
+
+    Built once per k: the feedback role calls the model once a control period.
+    """
+    c = np.linspace(0.0, 1.0, k)
+    c.flags.writeable = False
+    return c
+
+
 def _memberships(u: np.ndarray, k: int) -> np.ndarray:
     """Triangular memberships (N, k) of normalised inputs u (N,) in [0, 1], Eq. (37)."""
-    centres = np.linspace(0.0, 1.0, k)
-    return np.maximum(0.0, 1.0 - np.abs(u[:, None] - centres) * (k - 1))
+    return np.maximum(0.0, 1.0 - np.abs(u[:, None] - _centres(k)) * (k - 1))
 
 
 @dataclass(frozen=True, eq=False)

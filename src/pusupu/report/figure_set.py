@@ -71,8 +71,10 @@ def _draw(group: str) -> list[Path]:
 
 
 def drawn(out: Path, files: tuple[str, ...]) -> list[Path]:
-    """The paths of a group's figure files in ``out`` that were drawn (a study that did not run
-    a part draws no figure of it)."""
+    """The paths of a group's figure files in ``out`` that were drawn.
+
+    A study that did not run a part draws no figure of it.
+    """
     return [out / f for f in files if (out / f).exists()]
 
 

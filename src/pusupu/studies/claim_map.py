@@ -71,6 +71,13 @@ CLAIM_SLICE: dict[str, tuple[Any, ...]] = {
 }
 
 
+#: The plant of the slice ``pusupu reproduce`` runs (``SimulationSettings.plant``): the
+#: minimal-coordinate plant, about a quarter of the Pinocchio plant's step. On the slice its
+#: conclusion is the Pinocchio plant's word for word, the same branches won at every point, E
+#: within 0.01 N (measured 2026-12-24; ``tests/test_claim.py`` checks a smaller slice).
+CLAIM_SLICE_PLANT = "minimal"
+
+
 def claim_metric_names() -> dict[str, tuple[str, ...]]:
     """Claim column name -> its table columns (E_T -> E_T1..E_T6, fuzzy_wins -> itself)."""
     out = {n: tuple(f"{n}{i}" for i in range(1, 7)) for n in CLAIM_VECTORS}

@@ -36,10 +36,12 @@ Scores (mean over the recorded samples, as Table 1's E):
 from __future__ import annotations
 
 import dataclasses
+import os
 import tempfile
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,14 +51,15 @@ from ..description.robot import Robot
 from ..description.trajectory_file import desired_path
 from ..dynamics import KaneModel
 from ..errors import InputError
+from ..identification import TSFuzzyModel
 from ..identification.exceptions import IdentificationWarning
 from ..measured_data import SG_ORDER, SG_WINDOW
 from ..physics_regressor import PARAMETER_NAMES, nominal_parameters, parameter_forces
 from ..sensor_log import NoiseFloor, SensorModels, measure, noise_floor, write_log
-from ..simulation import SimulationResult, SimulationSettings, simulate
+from ..simulation import ScenarioFailure, SimulationResult, SimulationSettings, simulate_many
 from ..simulation.engines import get_engine, resolve_engine
 from ..simulation.run import assemble
-from ..simulation.scenario import build_scenario
+from ..simulation.scenario import Scenario, build_scenario
 from .identification import DataIdentificationStudy, identify_from_data
 
 #: Branch-6 models in the loop, in table order (``kane``: the nominal model, no fit).
@@ -78,6 +81,18 @@ PLANT_VISCOUS = 200.0
 PLANT_COULOMB = 5.0
 #: The default plant's tool as a fraction of the platform's mass [-].
 PLANT_TOOL_FRACTION = 0.1
+#: The simulated plant of the training logs (``SimulationSettings.plant``): the Pinocchio
+#: plant, the reference. The data-only models' pose gradients off the logged path are barely
+#: determined by one path's log (docs/identification.md), so their runs as the feedback move
+#: with differences in the log far below the sensors' noise: measured on the reference log,
+#: the LPV T–S feedback's branch-6 E_plant is 18.8 N from this plant's log and 97.4 N from the
+#: minimal plant's, whose sliders differ by less than 1e-6 m.
+LOG_PLANT = "pinocchio"
+#: The simulated plant of the loop runs: the minimal-coordinate plant, about a quarter of the
+#: Pinocchio plant's step, the same equations in other coordinates (docs/simulation.md); with
+#: the same models every branch-6 E_plant of the study is within 0.3 % of the Pinocchio
+#: plant's (``tests/test_measured_identification.py`` checks the goal on both).
+LOOP_PLANT = "minimal"
 
 
 @dataclass(frozen=True)
@@ -294,6 +309,9 @@ class InLoopStudy:
         floors: Per simulated training set, the physics model on its held-out log against
             that log's noise floor (:func:`~pusupu.sensor_log.noise_floor`).
         wall_s: Wall time of the study [s].
+        log_plant: The simulated plant of the training logs (``SimulationSettings.plant``;
+            ``None`` when the models came identified).
+        loop_plant: The simulated plant of the loop runs.
     """
 
     robot: Robot = field(repr=False)
@@ -303,6 +321,8 @@ class InLoopStudy:
     identified: dict[str, DataIdentificationStudy] = field(repr=False)
     floors: dict[str, NoiseFloor] = field(repr=False)
     wall_s: float
+    log_plant: str | None = LOG_PLANT
+    loop_plant: str = LOOP_PLANT
 
     def baseline(self, role: str = "feedforward") -> LoopRun:
         """The nominal Kane model's run in ``role``."""
@@ -336,6 +356,7 @@ class InLoopStudy:
                                 if s in self.floors else {})}
                          for s, st in self.identified.items()},
             "goal_feedforward_lowers_E6": self.goal(), "wall_s": self.wall_s,
+            "plants": {"logs": self.log_plant, "loop": self.loop_plant},
         }
 
     def table(self) -> str:
@@ -356,42 +377,74 @@ class InLoopStudy:
         return "\n".join(rows)
 
 
-def _simulate_log(robot: Robot, plant: PlantMismatch, run: TrainingRun, trajectory: str,
-                  path: Path, seed: int) -> SimulationResult:
-    """The plant's closed loop on a trajectory, through the sensors into a log file."""
-    s = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=run.duration,
-                                                 record_dt=run.record_dt, seed=seed))
-    res = simulate(robot, s)
-    write_log(path, measure(robot, res.t, res.sliders, res.currents, res.forces_actual,
-                            SensorModels(seed=seed)))
-    return res
+def _training_logs(robot: Robot, plant: PlantMismatch, training: Sequence[TrainingRun],
+                   log_plant: str, folder: Path, seed: int, threads: int | None
+                   ) -> dict[str, tuple[DataIdentificationStudy, NoiseFloor]]:
+    """Per training run: fit on its log, score on a held-out log (``TEST_TRAJECTORY``), floor.
+
+    Every log's closed loop (the run's path with sensor seed ``seed + 2 i``, the held-out
+    path with ``seed + 2 i + 1``) is one :func:`~pusupu.simulation.simulate_many` call; each
+    goes through the sensors into a log file in ``folder``.
+
+    Raises:
+        PusupuError: A log's run failed (a divergence names its scenario).
+    """
+    runs = [(tr, traj, seed + 2 * i + j, folder / f"{tr.name}{'_test' if j else ''}.csv")
+            for i, tr in enumerate(training)
+            for j, traj in enumerate((tr.trajectory, TEST_TRAJECTORY))]
+    settings = [plant.settings(robot, SimulationSettings(
+        trajectory=traj, duration=tr.duration, record_dt=tr.record_dt, seed=sd,
+        plant=log_plant)) for tr, traj, sd, _ in runs]
+    results: list[SimulationResult] = []
+    for (_, _, sd, path), entry in zip(runs, simulate_many(robot, settings, threads=threads),
+                                         strict=True):
+        if isinstance(entry, ScenarioFailure):
+            raise entry.error
+        write_log(path, measure(robot, entry.t, entry.sliders, entry.currents,
+                                entry.forces_actual, SensorModels(seed=sd)))
+        results.append(entry)
+    out = {}
+    for i, tr in enumerate(training):
+        train, test = runs[2 * i][3], runs[2 * i + 1][3]
+        res, sd = results[2 * i + 1], runs[2 * i + 1][2]
+        study = identify_from_data(robot, [train], [test], window=tr.window, order=tr.order)
+        floor = noise_floor(robot, res.t, res.sliders, res.currents, res.forces_actual,
+                            SensorModels(seed=sd), study.physics.predict, tr.window, tr.order)
+        out[tr.name] = (study, floor)
+    return out
 
 
-def _identify_run(robot: Robot, plant: PlantMismatch, run: TrainingRun, folder: Path,
-                  seed: int) -> tuple[DataIdentificationStudy, NoiseFloor]:
-    """Fit on the run's log, score on a held-out log (``TEST_TRAJECTORY``), and its floor."""
-    train, test = folder / f"{run.name}.csv", folder / f"{run.name}_test.csv"
-    _simulate_log(robot, plant, run, run.trajectory, train, seed)
-    res = _simulate_log(robot, plant, run, TEST_TRAJECTORY, test, seed + 1)
-    study = identify_from_data(robot, [train], [test], window=run.window, order=run.order)
-    floor = noise_floor(robot, res.t, res.sliders, res.currents, res.forces_actual,
-                        SensorModels(seed=seed + 1), study.physics.predict, run.window,
-                        run.order)
-    return study, floor
-
-
-def _run(robot: Robot, settings: SimulationSettings, setpoint: np.ndarray,
-         feedback: PathFeedback | None, plant_forces: np.ndarray, engine: str | None
-         ) -> tuple[LoopRun, np.ndarray, np.ndarray]:
-    """One loop run with branch 6's setpoint replaced; its scores, recorded poses and times."""
+def _scenario(robot: Robot, settings: SimulationSettings, setpoint: np.ndarray,
+              feedback: PathFeedback | TSFuzzyModel | None) -> Scenario:
+    """The loop's scenario with branch 6's setpoint (n_steps + 1,) [N] replaced."""
     sc = build_scenario(robot, settings, feedback)
     b6 = dataclasses.replace(sc.branch6, reference=np.ascontiguousarray(setpoint))
-    sc = dataclasses.replace(sc, branch6=b6)
-    name = resolve_engine(engine, settings)
-    t0 = time.perf_counter()
-    out = get_engine(name)(sc, False)
-    res = assemble(sc, out, time.perf_counter() - t0)
-    idx = np.arange(res.t.size) * sc.record_every
+    return dataclasses.replace(sc, branch6=b6)
+
+
+def _run_all(scenarios: Sequence[Scenario], engine: str | None, threads: int | None
+             ) -> list[SimulationResult]:
+    """The scenarios' results in order, each as a single run gives it, on ``threads`` threads.
+
+    The compiled loop releases the GIL between Python feedback calls.
+    """
+    def one(sc: Scenario) -> SimulationResult:
+        run_engine = get_engine(resolve_engine(engine, sc.settings))
+        t0 = time.perf_counter()
+        out = run_engine(sc, False)
+        return assemble(sc, out, time.perf_counter() - t0)
+
+    n = min(len(scenarios), threads if threads is not None else (os.cpu_count() or 1))
+    if n <= 1:
+        return [one(sc) for sc in scenarios]
+    with ThreadPoolExecutor(max_workers=n, thread_name_prefix="pusupu-in-loop") as pool:
+        return list(pool.map(one, scenarios))
+
+
+def _score(res: SimulationResult, record_every: int, setpoint: np.ndarray,
+           plant_forces: np.ndarray) -> tuple[LoopRun, np.ndarray]:
+    """A loop run's scores, and the control instants of its samples."""
+    idx = np.arange(res.t.size) * record_every
     F = res.forces_actual
     lam = np.einsum("mk,mk->m", F, res.internal_direction)
     run = LoopRun(model="", role="", E_plant=np.abs(F - plant_forces[idx]).mean(axis=0),
@@ -400,7 +453,7 @@ def _run(robot: Robot, settings: SimulationSettings, setpoint: np.ndarray,
                   internal_peak=float(np.abs(lam).max()),
                   internal_rms=float(np.sqrt(np.mean(lam ** 2))),
                   linearisation_error=float("nan"), completed=res.completed, error=res.error)
-    return run, res.pose_actual, idx
+    return run, idx
 
 
 def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
@@ -408,7 +461,8 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
                   identified: dict[str, DataIdentificationStudy] | None = None,
                   trajectory: str = "reference", engine: str | None = None,
                   seed: int = 0, models: Sequence[str] = LOOP_MODELS,
-                  duration: float | None = None) -> InLoopStudy:
+                  duration: float | None = None, log_plant: str = LOG_PLANT,
+                  loop_plant: str = LOOP_PLANT, threads: int | None = None) -> InLoopStudy:
     """Identify the models on logs of a mismatched plant, then run each in branch 6 on it.
 
     Args:
@@ -425,6 +479,12 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
         models: The branch-6 models to run (keys of :data:`LOOP_MODELS`; ``kane`` always
             runs, as the baseline).
         duration: The loop's simulated time [s] (``None``: the trajectory's).
+        log_plant: The simulated plant of the training logs (``SimulationSettings.plant``;
+            default :data:`LOG_PLANT`).
+        loop_plant: The simulated plant of the loop runs (default :data:`LOOP_PLANT`).
+        threads: Simulation threads (``None``: the CPU count): the logs run through
+            :func:`~pusupu.simulation.simulate_many`, the loop runs side by side. The numbers
+            do not depend on it.
 
     Returns:
         The study. The T–S models' range warnings are silenced in the loop: the data-only
@@ -439,47 +499,62 @@ def in_loop_study(robot: Robot, plant: PlantMismatch | None = None,
                          f"{', '.join(LOOP_MODELS)}")
     plant = PlantMismatch() if plant is None else plant
     floors: dict[str, NoiseFloor] = {}
+    logged = identified is None
     if identified is None:
-        identified = {}
         with tempfile.TemporaryDirectory(prefix="pusupu-in-loop-") as tmp:
-            for i, tr in enumerate(training):
-                identified[tr.name], floors[tr.name] = _identify_run(
-                    robot, plant, tr, Path(tmp), seed + 2 * i)
-    base = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=duration))
+            logs = _training_logs(robot, plant, training, log_plant, Path(tmp), seed, threads)
+        identified = {k: st for k, (st, _) in logs.items()}
+        floors = {k: fl for k, (_, fl) in logs.items()}
+    base = plant.settings(robot, SimulationSettings(trajectory=trajectory, duration=duration,
+                                                    plant=loop_plant))
     spec = desired_path(robot, trajectory)
     sc0 = build_scenario(robot, dataclasses.replace(base, controller="force-pi"))
     t_all = np.arange(sc0.n_steps + 1) * sc0.dt
     p, v, a = spec.evaluate(t_all)
     plant_forces = parameter_forces(robot, plant.parameters(robot), p, v, a)
-    runs: dict[str, dict[str, dict[str, LoopRun]]] = {}
     sets: list[tuple[str, DataIdentificationStudy | None]] = [
         ("-", None), *identified.items()]
-    for set_name, study in sets:
-        fns = _f6_models(robot, study)
-        keys = [m for m in (("kane", "static") if study is None
-                            else ("physics", "lpv", "ts", "affine"))
-                if m in models or m == "kane"]
-        runs[set_name] = {}
-        for m in keys:
-            fn = fns[m]
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", IdentificationWarning)
+    jobs = []  # (set, model, f6, feedback of the feedback role, its scenarios)
+    with warnings.catch_warnings():
+        # The data-only models leave their training path here; their errors say by how much
+        # (global filters: the loop's threads call the models too).
+        warnings.simplefilter("ignore", IdentificationWarning)
+        for set_name, study in sets:
+            fns = _f6_models(robot, study)
+            keys = [m for m in (("kane", "static") if study is None
+                                else ("physics", "lpv", "ts", "affine"))
+                    if m in models or m == "kane"]
+            for m in keys:
+                fn = fns[m]
                 f6 = fn(p, v, a)
-                ff, _, _ = _run(robot, dataclasses.replace(base, controller="force-pi"), f6,
-                                None, plant_forces, engine)
-                feedback = PathFeedback(fn, p, v, a, linear=m in LINEARISED)
-                fb, poses, idx = _run(robot, dataclasses.replace(base, controller="fuzzy-pi"),
-                                      f6, feedback, plant_forces, engine)
-                lin_err = (float(np.abs(feedback.linear_at(idx, poses)
-                                        - fn(poses, v[idx], a[idx])).max())
-                           if feedback.gradient is not None else float("nan"))
+                feedback: PathFeedback | TSFuzzyModel
+                if m == "ts" and study is not None:
+                    feedback = study.ts[5]  # pose only: the engine evaluates its tables
+                else:
+                    feedback = PathFeedback(fn, p, v, a, linear=m in LINEARISED)
+                pair = (_scenario(robot, dataclasses.replace(base, controller="force-pi"),
+                                  f6, None),
+                        _scenario(robot, dataclasses.replace(base, controller="fuzzy-pi"),
+                                  f6, feedback))
+                jobs.append((set_name, m, fn, f6, feedback, pair))
+        results = _run_all([sc for *_, pair in jobs for sc in pair], engine, threads)
+        runs: dict[str, dict[str, dict[str, LoopRun]]] = {s: {} for s, _ in sets}
+        for k, (set_name, m, fn, f6, feedback, pair) in enumerate(jobs):
+            ff, _ = _score(results[2 * k], pair[0].record_every, f6, plant_forces)
+            fb, idx = _score(results[2 * k + 1], pair[1].record_every, f6, plant_forces)
+            lin_err = float("nan")
+            if isinstance(feedback, PathFeedback) and feedback.gradient is not None:
+                poses = results[2 * k + 1].pose_actual
+                lin_err = float(np.abs(feedback.linear_at(idx, poses)
+                                       - fn(poses, v[idx], a[idx])).max())
             runs[set_name][m] = {
                 "feedforward": dataclasses.replace(ff, model=m, role="feedforward"),
                 "feedback": dataclasses.replace(fb, model=m, role="feedback",
                                                 linearisation_error=lin_err)}
     return InLoopStudy(robot=robot, plant=plant, trajectory=trajectory, runs=runs,
                        identified=identified, floors=floors,
-                       wall_s=time.perf_counter() - t_start)
+                       wall_s=time.perf_counter() - t_start,
+                       log_plant=log_plant if logged else None, loop_plant=loop_plant)
 
 
 @dataclass(frozen=True, eq=False)

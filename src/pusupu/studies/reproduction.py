@@ -22,7 +22,7 @@ import pinocchio
 from ..description.robot import Robot, load_robot
 from ..errors import MissingDependencyError
 from ..simulation import SimulationSettings
-from .claim_map import CLAIM_SLICE, ClaimMapStudy, claim_map_study
+from .claim_map import CLAIM_SLICE, CLAIM_SLICE_PLANT, ClaimMapStudy, claim_map_study
 from .comparison import ControllerComparison, compare_controllers
 from .delay_compensators import COMPENSATORS
 from .dynamics_check import DynamicsCheck, check_dynamics
@@ -67,7 +67,8 @@ class Reproduction:
         workspace: Workspace, conditioning and force maps, ours beside the paper's literal
             layout (coarse grids).
         claim: Where the paper's claim holds: both controllers over the fixed slice
-            :data:`~pusupu.studies.claim_map.CLAIM_SLICE` of the claim map.
+            :data:`~pusupu.studies.claim_map.CLAIM_SLICE` of the claim map, on the plant
+            :data:`~pusupu.studies.claim_map.CLAIM_SLICE_PLANT` (the minimal one).
         redundancy: Why redundant actuation needs force control: the four controllers on
             plants with assembly errors (:data:`~pusupu.studies.redundancy.REPRODUCTION_SLICE`).
         in_loop: Models identified on a log of a 10 % heavier plant with friction, in branch 6
@@ -178,7 +179,8 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
         stability_limit=True, compensators=QUICK_COMPENSATORS if quick else COMPENSATORS,
         paper_literal=True))
     ws = timed(STAGES[5], lambda: workspace_study(robot))
-    claim = timed(STAGES[6], lambda: claim_map_study(robot, CLAIM_SLICE, base, engine=engine))
+    claim = timed(STAGES[6], lambda: claim_map_study(
+        robot, CLAIM_SLICE, dataclasses.replace(base, plant=CLAIM_SLICE_PLANT), engine=engine))
     sizes, seeds, cases, red_duration = REPRODUCTION_SLICE
     red_base = dataclasses.replace(base, duration=QUICK_DURATION if quick else red_duration)
     red = timed(STAGES[7], lambda: redundancy_study(
