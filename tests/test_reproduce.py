@@ -95,6 +95,50 @@ def test_figures_drawn_in_processes_are_the_same_files(quick_rep, quick_report, 
             assert p.read_bytes() == (quick_report / p.name).read_bytes(), p.name
 
 
+def test_figures_drawn_beside_the_stages_are_the_same_files(quick_rep, quick_report, tmp_path,
+                                                           monkeypatch):
+    """The on_stage hook's forked children write the in-process figures byte for byte.
+
+    Each stage's study draws its own groups (and the controllers stage the animation) while
+    the parent goes on; a stage without figures starts nothing.
+    """
+    from pusupu.report.stage_figures import STAGE_GROUPS, StageFigures
+
+    monkeypatch.setattr(figure_set, "RENDER_PROCESSES", 2)
+    studies = {"controllers": quick_rep.controllers, "claim map": quick_rep.claim,
+               "redundancy": quick_rep.redundancy, "identification in the loop": None}
+    with StageFigures(quick_rep.robot, tmp_path, True, "run-id") as early:
+        assert early.enabled
+        for stage, study in studies.items():
+            early(stage, study)
+        assert early.groups == ("comparison", "claim", "redundancy") and early.animating
+        drawn = early.wait()
+        info, wall = early.animation()
+    assert set(drawn) == {g for s in studies for g in STAGE_GROUPS.get(s, ())}
+    for group, paths in drawn.items():
+        assert paths == figure_set.drawn(tmp_path, figure_set.GROUPS[group][2])
+        for p in paths:
+            assert p.read_bytes() == (quick_report / p.name).read_bytes(), p.name
+    shown = json.loads((quick_report / "results.json").read_text())["animation"]
+    assert (Path(info.path), info.frames) == (tmp_path / "animation.html", shown["frames"])
+    assert wall > 0.0
+
+
+def test_a_failing_stage_figure_child_fails_the_report(quick_rep, tmp_path, monkeypatch):
+    """A child's error comes back as a RuntimeError carrying its traceback."""
+    from pusupu.report.stage_figures import StageFigures
+
+    def broken(study, out):
+        raise ValueError("no such axis")
+
+    monkeypatch.setattr(figure_set, "RENDER_PROCESSES", 2)
+    monkeypatch.setitem(figure_set.GROUPS, "claim", (broken, *figure_set.GROUPS["claim"][1:]))
+    with StageFigures(quick_rep.robot, tmp_path, True, "run-id") as early:
+        early("claim map", quick_rep.claim)
+        with pytest.raises(RuntimeError, match="no such axis"):
+            early.wait()
+
+
 def _numbers(obj):
     if isinstance(obj, dict):
         for v in obj.values():

@@ -841,6 +841,7 @@ def _reproduce_args(p: argparse.ArgumentParser) -> None:
 def _reproduce(args: argparse.Namespace) -> int:
     from .report import REPORT_FILES, write_report
     from .report.calibration_section import read_calibration
+    from .report.stage_figures import StageFigures
     from .studies.reproduction import reproduce
 
     def say(line: str) -> None:
@@ -850,10 +851,12 @@ def _reproduce(args: argparse.Namespace) -> int:
         read_calibration(args.calibration)  # a bad folder fails before the run
     folder = OutputFolder(args.out, "reproduce", force=args.force, inputs=(args.params,),
                           planned=REPORT_FILES)
-    with folder:
-        rep = reproduce(_robot(args), quick=args.quick, progress=say, engine=args.engine,
-                        trajectory=args.trajectory)
-        results = write_report(rep, folder, progress=say, calibration=args.calibration)
+    robot = _robot(args)
+    with folder, StageFigures(robot, folder.path, args.quick, folder.run_id) as early:
+        rep = reproduce(robot, quick=args.quick, progress=say, engine=args.engine,
+                        trajectory=args.trajectory, on_stage=early)
+        results = write_report(rep, folder, progress=say, calibration=args.calibration,
+                               early=early)
     if args.json:
         _print_json(results)
     return 0

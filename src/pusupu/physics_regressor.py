@@ -178,10 +178,11 @@ def kane_regressor(robot: Robot, pose: np.ndarray, vel: np.ndarray,
     else:
         nominal = KaneModel(robot)
         G = nominal.inverse_dynamics(pose, vel, acc).G  # the workspace check, once
-        batch = [np.ascontiguousarray(x, dtype=float).reshape(-1, 5) for x in (pose, vel, acc)]
+        q, qd, qdd = (np.ascontiguousarray(x, dtype=float).reshape(-1, 5)
+                      for x in (pose, vel, acc))
         for name in KANE_PARAMETERS:
-            cols.append(unit.only(name)._compiled().inverse_dynamics(*batch, None, None)[1])
-        _, s_dot, s_ddot = nominal.slider_motion(*batch)
+            cols.append(unit.only(name)._compiled().inverse_dynamics(q, qd, qdd)[1])
+        _, s_dot, s_ddot = nominal.slider_motion(q, qd, qdd)
     for s in (s_ddot, s_dot, np.tanh(s_dot / COULOMB_SPEED)):
         cols.append(np.einsum("nij,nj->ni", G, s))
     return np.stack(cols, axis=2), G

@@ -19,11 +19,11 @@ import numpy as np
 from ..description.urdf import robot_fingerprint
 from ..io import OutputFolder
 from ..simulation import PAPER_TABLE1, parity_fit
-from ..studies.comparison import CONTROLLER_LABELS, CONTROLLERS
+from ..studies.comparison import CONTROLLERS
 from ..studies.identification_loop import LOOP_LABELS
 from ..studies.reproduction import STAGES, Reproduction
 from ..studies.smith import SmithStudy, passes_through_delay, robustness_table
-from ..visualization import export_html
+from ..visualization import ExportInfo
 from .calibration_section import calibration_section, read_calibration
 from .figure_set import FigureJob, drawn
 from .figures import (
@@ -39,6 +39,7 @@ from .figures import (
     caption,
 )
 from .render import doc_pages, heading_slug, link_docs, report_html, write_docs
+from .stage_figures import ANIMATION_MAGNIFY, StageFigures, draw_animation
 
 #: How to read Table 1's improvement columns (printed under it).
 TABLE1_NOTE = ("Improvement = (E_P - E_T) / E_P: positive where fuzzy-PI has the smaller error, "
@@ -66,9 +67,6 @@ GLOSSARY = (
 )
 #: Marks a figure or table number in the Markdown while it is put together (:func:`_number`).
 _MARK = re.compile(r"\[\[(F|T|R):([\w.\-]+)\]\]")
-#: Motion magnification of the report's animation (the reference moves +-15 mm; the page's
-#: legend and section 5 state it).
-ANIMATION_MAGNIFY = 4.0
 #: The stages the report adds to the reproduction's.
 REPORT_STAGES = ("animation", "report")
 #: Every file of a report folder (``results.json`` holds the run manifest).
@@ -534,7 +532,8 @@ def _findings(rep: Reproduction, r: dict, titles: dict[int, str]) -> list[str]:
 
 def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproduction",
                  progress: Callable[[str], None] | None = None, *, force: bool = False,
-                 calibration: str | Path | None = None) -> dict:
+                 calibration: str | Path | None = None,
+                 early: StageFigures | None = None) -> dict:
     """Write the report of a reproduction.
 
     Args:
@@ -545,6 +544,8 @@ def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproducti
         force: Overwrite files in ``out`` that pusupu did not write (a path ``out`` only).
         calibration: A finished calibration's folder for the section "Which explanation
             survives" (:mod:`pusupu.report.calibration_section`), or ``None``.
+        early: The figures and animation drawn while the reproduction computed (its
+            ``on_stage`` hook, into ``out``'s folder); the report draws the rest.
 
     Returns:
         The results dict with its run manifest (also written to ``out/results.json``).
@@ -559,48 +560,52 @@ def write_report(rep: Reproduction, out: str | Path | OutputFolder = "reproducti
     folder = out if isinstance(out, OutputFolder) else OutputFolder(
         out, "reproduce", force=force, planned=REPORT_FILES)
     with folder:
-        results = _write(rep, folder, progress, calibration)
+        results = _write(rep, folder, progress, calibration, early)
     assert folder.manifest is not None
     return {**results, "manifest": folder.manifest.to_dict()}
 
 
-def _write(rep: Reproduction, folder: OutputFolder,
-           progress: Callable[[str], None] | None, calibration: str | Path | None) -> dict:
+def _write(rep: Reproduction, folder: OutputFolder, progress: Callable[[str], None] | None,
+           calibration: str | Path | None, early: StageFigures | None) -> dict:
     out = folder.path
     say = progress or (lambda s: None)
     total = len(STAGES) + len(REPORT_STAGES)
     stage_s = dict(rep.stage_s)
     results = rep.to_dict()
+    if early is not None and early.out != out:
+        raise ValueError(f"early figures were drawn into {early.out}, the report is {out}")
 
     say(f"[{len(STAGES) + 1}/{total}] animation ...")
     t0 = time.perf_counter()
-    # The figures are drawn on worker processes from here on, beside the animation.
-    with FigureJob(rep, out).start() as figures:
-        return _write_rest(rep, folder, say, total, stage_s, results, figures, t0,
+    # The figures not drawn yet are drawn on worker processes from here on, beside the
+    # animation.
+    with FigureJob(rep, out, skip=() if early is None else early.groups).start() as figures:
+        if early is not None and early.animating:
+            info, stage_s["animation"] = early.animation()  # its own wall time, in its process
+        else:
+            info = draw_animation(rep.robot, rep.controllers.runs["fuzzy-pi"], out, rep.quick,
+                                  folder.run_id)
+            stage_s["animation"] = time.perf_counter() - t0
+        results["animation"] = {"file": Path(info.path).name, "size_bytes": info.size_bytes,
+                                "frames": info.frames, "duration_s": info.duration_s}
+        say(f"[{len(STAGES) + 1}/{total}] animation: {stage_s['animation']:.1f} s")
+        return _write_rest(rep, folder, say, total, stage_s, results, figures, early, info,
                            calibration)
 
 
 def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], None],
                 total: int, stage_s: dict[str, float], results: dict, figures: FigureJob,
-                t0: float, calibration: str | Path | None) -> dict:
+                early: StageFigures | None, info: ExportInfo,
+                calibration: str | Path | None) -> dict:
     out = folder.path
-    fuzzy = rep.controllers.runs["fuzzy-pi"]
-    info = export_html(rep.robot, fuzzy.t, fuzzy.pose_actual, fuzzy.forces_actual,
-                       fuzzy.forces_theory, fps=15.0 if rep.quick else 30.0,
-                       path=out / "animation.html", magnify=ANIMATION_MAGNIFY,
-                       run=f"pusupu reproduce{' --quick' if rep.quick else ''} {folder.run_id}",
-                       controller=CONTROLLER_LABELS["fuzzy-pi"])
-    results["animation"] = {"file": Path(info.path).name, "size_bytes": info.size_bytes,
-                            "frames": info.frames, "duration_s": info.duration_s}
-    stage_s["animation"] = time.perf_counter() - t0
-    say(f"[{len(STAGES) + 1}/{total}] animation: {stage_s['animation']:.1f} s")
-
     say(f"[{total}/{total}] report ...")
     t0 = time.perf_counter()
     rep.identification.models.save(out / "ts_models.npz")
     for c, run in rep.controllers.runs.items():
         run.save(out / f"{c}.npz")
     figures.wait()
+    if early is not None:
+        early.wait()
     sections = _sections(rep, out)
     sections.append(("5. Animation", f"Meshcat standalone animation of the fuzzy-PI run: "
                      f"[animation.html](animation.html) ({info.size_bytes / 1e6:.2f} MB, "
@@ -639,13 +644,23 @@ def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], No
     # The report stage's own time up to this table (its HTML page is rendered after it).
     stage_s["report"] = time.perf_counter() - t0
     stage_rows = "\n".join(f"| {k} | {v:.1f} |" for k, v in stage_s.items())
+    if early is None:
+        caption = ("Wall time of each stage of this run, one after the other (the figures are "
+                   "drawn on worker processes from the start of the animation stage, beside "
+                   "it; the report stage up to writing this table, results.json has its "
+                   "whole time).")
+        last = f"| all stages | {sum(stage_s.values()):.1f} |"
+    else:
+        caption = ("Wall time of each stage of this run. The computing stages ran one after "
+                   "the other; the animation and the figures were drawn on forked processes "
+                   "beside them, each from the end of the stage whose study it shows (the "
+                   "animation's row is its own process's time), so the rows add up to more "
+                   "than the run's end-to-end time, the last row; the report stage up to "
+                   "writing this table, results.json has its whole time.")
+        last = f"| end to end | {time.perf_counter() - early.t0:.1f} |"
     parts.append("## Wall time per stage\n\n"
-                 + _table("stages", "Wall time of each stage of this run, one after the other "
-                          "(the figures are drawn on worker processes from the start of the "
-                          "animation stage, beside it; the report stage up to writing this "
-                          "table, results.json has its whole time).",
-                          f"| stage | wall [s] |\n|---|---|\n{stage_rows}\n"
-                          f"| all stages | {sum(stage_s.values()):.1f} |") + "\n")
+                 + _table("stages", caption,
+                          f"| stage | wall [s] |\n|---|---|\n{stage_rows}\n{last}") + "\n")
     parts.append("## Paper values used for comparison\n\nTable 1: E_T "
                  f"{list(PAPER_TABLE1['E_T'])} N, E_P {list(PAPER_TABLE1['E_P'])} N, Q_P "
                  f"{list(PAPER_TABLE1['Q_P'])} %.\n")
@@ -654,7 +669,10 @@ def _write_rest(rep: Reproduction, folder: OutputFolder, say: Callable[[str], No
     (out / "index.html").write_text(report_html(md, out), encoding="utf-8")
     stage_s["report"] = time.perf_counter() - t0
     results["stage_wall_s"] = stage_s
-    results["total_wall_s"] = sum(stage_s.values())
+    # End to end: the stages' sum when they ran one after the other, else the elapsed time.
+    results["total_wall_s"] = (sum(stage_s.values()) if early is None
+                               else time.perf_counter() - early.t0)
+    results["stages_overlap"] = early is not None
     folder.publish(results, robot_fingerprint(rep.robot))
     final = folder.final
     say(f"done in {results['total_wall_s']:.1f} s: {final / 'report.md'}, "

@@ -57,17 +57,26 @@ GROUPS: dict[str, tuple[Callable[[Any, Path], list[Path]], Callable[[Reproductio
 _JOB: tuple[Reproduction, Path] | None = None
 
 
-def _draw(group: str) -> list[Path]:
-    """One group of figures (in a forked worker: from the reproduction it inherited)."""
-    assert _JOB is not None
-    rep, out = _JOB
-    fn, study, files = GROUPS[group]
-    paths = fn(study(rep), out)
+def checked(group: str, paths: list[Path], out: Path) -> list[Path]:
+    """``paths``, which a group's figure function wrote, if they are some of its files in order.
+
+    Raises:
+        RuntimeError: A file the report does not link (by name) or in another order.
+    """
+    files = GROUPS[group][2]
     expected = [out / f for f in files]
     if [Path(p) for p in paths] != [p for p in expected if p in paths]:  # linked by these names
         raise RuntimeError(f"figures {group!r}: wrote {paths}, expected some of {files} in "
                            f"this order in {out}")
     return paths
+
+
+def _draw(group: str) -> list[Path]:
+    """One group of figures (in a forked worker: from the reproduction it inherited)."""
+    assert _JOB is not None
+    rep, out = _JOB
+    fn, study, _ = GROUPS[group]
+    return checked(group, fn(study(rep), out), out)
 
 
 def drawn(out: Path, files: tuple[str, ...]) -> list[Path]:
@@ -81,14 +90,16 @@ def drawn(out: Path, files: tuple[str, ...]) -> list[Path]:
 class FigureJob:
     """Figures being drawn on worker processes while this one does something else.
 
-    :meth:`start` forks the workers (each inherits the reproduction as it is then) and
-    returns at once; :meth:`wait` collects the files (re-raising a worker's error); leaving a
-    ``with`` block stops the workers. Without ``fork``, or with one process, :meth:`start`
-    draws every figure before it returns.
+    :meth:`start` forks the workers (each inherits the reproduction as it is then) for every
+    group of :data:`GROUPS` but those in ``skip`` (drawn elsewhere) and returns at once;
+    :meth:`wait` collects the files (re-raising a worker's error); leaving a ``with`` block
+    stops the workers. Without ``fork``, or with one process, :meth:`start` draws every figure
+    before it returns.
     """
 
-    def __init__(self, rep: Reproduction, out: Path):
+    def __init__(self, rep: Reproduction, out: Path, skip: tuple[str, ...] = ()):
         self.rep, self.out = rep, out
+        self.groups = tuple(g for g in GROUPS if g not in skip)
         self._pool: ProcessPoolExecutor | None = None
         self._futures: dict[str, Any] = {}
         self._done: dict[str, list[Path]] = {}
@@ -97,16 +108,16 @@ class FigureJob:
         """Start drawing (or draw, in this process: see the class)."""
         global _JOB
         n = RENDER_PROCESSES if RENDER_PROCESSES is not None else (os.cpu_count() or 1)
-        n = min(n, len(GROUPS))
+        n = min(n, len(self.groups))
         _JOB = (self.rep, self.out)
         try:
             if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-                self._done = {g: _draw(g) for g in GROUPS}
+                self._done = {g: _draw(g) for g in self.groups}
                 return self
             self._pool = ProcessPoolExecutor(max_workers=n,
                                              mp_context=multiprocessing.get_context("fork"))
             # The workers fork inside these submits: they inherit _JOB.
-            self._futures = {g: self._pool.submit(_draw, g) for g in GROUPS}
+            self._futures = {g: self._pool.submit(_draw, g) for g in self.groups}
         finally:
             _JOB = None
         return self
@@ -121,7 +132,7 @@ class FigureJob:
             self._pool = None
 
     def wait(self) -> dict[str, list[Path]]:
-        """The files of each group (:data:`GROUPS`), once all are written."""
+        """The files of each of its groups, once all are written."""
         if self._pool is not None:
             try:
                 self._done = {g: f.result() for g, f in self._futures.items()}

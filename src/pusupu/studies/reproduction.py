@@ -129,7 +129,8 @@ def _mujoco_check(robot: Robot, quick: bool) -> MujocoCheck | None:
 
 def reproduce(robot: Robot | None = None, quick: bool = False,
               progress: Callable[[str], None] | None = None,
-              engine: str | None = None, trajectory: str = "reference") -> Reproduction:
+              engine: str | None = None, trajectory: str = "reference",
+              on_stage: Callable[[str, object], None] | None = None) -> Reproduction:
     """Run every study of the paper.
 
     Args:
@@ -140,6 +141,9 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
         engine: Closed-loop engine of the simulations (``None``: the default for the plant).
         trajectory: The desired path of the closed-loop stages (controllers, delay, claim map):
             a shipped name or a user's trajectory file (:mod:`pusupu.description.trajectory_file`).
+        on_stage: Called with each stage's name and its study as soon as it is computed,
+            outside its timing and its warnings (``pusupu reproduce`` starts drawing that
+            study's figures there: :class:`pusupu.report.stage_figures.StageFigures`).
 
     Returns:
         The reproduction.
@@ -167,6 +171,8 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
                 notices.append(msg)
         stage_s[name] = time.perf_counter() - t0
         say(f"[{i}/{total}] {name}: {stage_s[name]:.1f} s")
+        if on_stage is not None:
+            on_stage(name, value)
         return value
 
     dyn = timed(STAGES[0], lambda: check_dynamics(
