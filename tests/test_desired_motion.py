@@ -64,3 +64,28 @@ def test_scenarios_share_it_and_stay_writable_where_they_own(robot):
     b = build_scenario(robot, SimulationSettings(duration=0.2, controller="fuzzy-pi"))
     assert a.forces_theory is b.forces_theory and a.pose_desired is b.pose_desired
     assert a.branch6.noise is not b.branch6.noise
+
+
+def test_threads_asking_at_once_compute_it_once(robot, monkeypatch):
+    """Threads asking for one new key at the same moment get one object, computed once."""
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    import pusupu.simulation.desired_motion as dm
+
+    computed = []
+    start = threading.Barrier(4)
+    compute = dm._compute
+
+    def counted(*args):
+        computed.append(args[3])
+        return compute(*args)
+
+    def ask(_):
+        start.wait()  # all four threads ask together
+        return _motion(robot, speed=1.25, steps=303)
+
+    monkeypatch.setattr(dm, "_compute", counted)
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(ask, range(4)))
+    assert computed == [303] and all(m is got[0] for m in got)

@@ -7,7 +7,9 @@ accelerations). It is the largest part of a scenario build (about 20 ms of a 7 s
 ``pusupu bench``'s ``core_build_s``) and depends only on the robot, the shipped path, its
 scales and the time grid, so it is computed once per such key and shared (read-only arrays)
 by every scenario that asks again: a sweep, the claim map and the studies' repeated runs build
-the same desired motion once. A trajectory *file* is read each time (it can change on disk).
+the same desired motion once, also when two threads of
+:func:`~pusupu.simulation.simulate_many` ask for it at the same moment (the second waits for
+the first). A trajectory *file* is read each time (it can change on disk).
 """
 
 from __future__ import annotations
@@ -55,6 +57,10 @@ class DesiredMotion:
 
 _CACHE: weakref.WeakKeyDictionary[Robot, OrderedDict[tuple, DesiredMotion]] = (
     weakref.WeakKeyDictionary())
+#: One lock per robot and key being computed: a second thread asking for the same motion
+#: waits for the first instead of computing it again (other keys build in parallel).
+_BUILDING: weakref.WeakKeyDictionary[Robot, dict[tuple, threading.Lock]] = (
+    weakref.WeakKeyDictionary())
 _LOCK = threading.Lock()
 
 
@@ -94,15 +100,19 @@ def desired_motion(robot: Robot, path: Any, trajectory: str, speed_scale: float,
         return _compute(robot, path, dt, n_steps)
     key = (trajectory, float(speed_scale), float(amplitude_scale), float(dt), int(n_steps))
     with _LOCK:
-        entries = _CACHE.setdefault(robot, OrderedDict())
-        hit = entries.get(key)
-        if hit is not None:
-            entries.move_to_end(key)
-            return hit
-    motion = _compute(robot, path, dt, n_steps)  # outside the lock: threads build in parallel
-    with _LOCK:
-        entries = _CACHE.setdefault(robot, OrderedDict())
-        motion = entries.setdefault(key, motion)
-        while len(entries) > CACHE_PER_ROBOT:
-            entries.popitem(last=False)
+        building = _BUILDING.setdefault(robot, {}).setdefault(key, threading.Lock())
+    with building:  # outside _LOCK: threads build other keys in parallel
+        with _LOCK:
+            entries = _CACHE.setdefault(robot, OrderedDict())
+            hit = entries.get(key)
+            if hit is not None:
+                entries.move_to_end(key)
+                return hit
+        motion = _compute(robot, path, dt, n_steps)
+        with _LOCK:
+            entries = _CACHE.setdefault(robot, OrderedDict())
+            entries[key] = motion
+            while len(entries) > CACHE_PER_ROBOT:
+                entries.popitem(last=False)
+            _BUILDING[robot].pop(key, None)
     return motion
