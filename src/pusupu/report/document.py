@@ -65,6 +65,10 @@ GLOSSARY = (
                                  "force n^T F applied only along n"),
     ("slider error", "the largest |slider position - reference| of branches 1-5"),
 )
+#: How the report names each simulated plant (``SimulationSettings.plant``).
+_PLANT_NAMES = {"pinocchio": "Pinocchio plant (rigid closures, the reference)",
+                "minimal": "minimal-coordinate plant (Kane's terms, no closures to solve)",
+                "mujoco": "MuJoCo plant"}
 #: Marks a figure or table number in the Markdown while it is put together (:func:`_number`).
 _MARK = re.compile(r"\[\[(F|T|R):([\w.\-]+)\]\]")
 #: The stages the report adds to the reproduction's.
@@ -320,7 +324,9 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"* ours {_fit_sentence('E_P', t1.E_P.tolist())}\n\n"
             f"**The claim map's fixed slice.** Both controllers at each of "
             f"{len(claim.rows)} points ({axes}; every other setting the default; "
-            f"{n_ok} completed) in {claim.wall_s:.1f} s. The full map is "
+            f"{n_ok} completed) in {claim.wall_s:.1f} s, on the "
+            f"{_PLANT_NAMES.get(claim.base.plant, claim.base.plant)} (the Pinocchio plant's "
+            "conclusion on this slice word for word, docs/report.md). The full map is "
             "`pusupu sweep examples/claim_map.toml` (docs/results.md). Computed from the "
             "points:\n\n" + "\n".join(f"* {c}" for c in claim.conclusion()) + "\n\n"
             + _images(drawn(out, CLAIM_FIGURES)) + "\n\n"
@@ -387,12 +393,17 @@ def _in_loop_section(rep: Reproduction) -> tuple[str, str]:
         f"slider friction of {plant['friction_viscous_N_s_per_m']:g} N s/m and "
         f"{plant['friction_coulomb_N']:g} N; the controllers keep the nominal model. The "
         f"models of `pusupu identify --data` are fitted on a {log['samples']}-sample log of "
-        f"that plant's closed loop on the {name} path (`simulate --log`: encoders, currents, "
+        f"that plant's closed loop"
+        + ("" if loop.log_plant is None else
+           f" (simulated on the {_PLANT_NAMES.get(loop.log_plant, loop.log_plant)})")
+        + f" on the {name} path (`simulate --log`: encoders, currents, "
         f"load cells with bias and noise; Savitzky–Golay window {log['filter']['window']}, "
         f"order {log['filter']['order']}). The physics regressor finds a platform mass of "
         f"{mass.value:.3f} +- {mass.std_error:.3f} kg "
         f"({100 * (mass.value / plant['platform_mass_kg'] - 1):+.2f} %)." + floor_text
-        + "\n\nEach model then drives branch 6 on the reference trajectory: as force-PI's "
+        + "\n\nEach model then drives branch 6 on the reference trajectory (the loop runs on "
+        f"the {_PLANT_NAMES.get(loop.loop_plant, loop.loop_plant)}, with the same tool and "
+        "friction): as force-PI's "
         "setpoint and feed-forward (the model's F6 along the desired path; the measured force "
         "closes the loop) or as fuzzy-PI's feedback on the measured pose (with the same model "
         "along the path as its setpoint, and the path's rates). **Which E:** Table 1's E is "
