@@ -66,8 +66,7 @@ GLOSSARY = (
     ("slider error", "the largest |slider position - reference| of branches 1-5"),
 )
 #: How the report names each simulated plant (``SimulationSettings.plant``).
-_PLANT_NAMES = {"pinocchio": "Pinocchio plant (rigid closures, the reference)",
-                "minimal": "minimal-coordinate plant (Kane's terms, no closures to solve)",
+_PLANT_NAMES = {"pinocchio": "Pinocchio plant", "minimal": "minimal-coordinate plant",
                 "mujoco": "MuJoCo plant"}
 #: Marks a figure or table number in the Markdown while it is put together (:func:`_number`).
 _MARK = re.compile(r"\[\[(F|T|R):([\w.\-]+)\]\]")
@@ -325,8 +324,9 @@ def _claim_section(rep: Reproduction, out: Path) -> tuple[str, str]:
             f"**The claim map's fixed slice.** Both controllers at each of "
             f"{len(claim.rows)} points ({axes}; every other setting the default; "
             f"{n_ok} completed) in {claim.wall_s:.1f} s, on the "
-            f"{_PLANT_NAMES.get(claim.base.plant, claim.base.plant)} (the Pinocchio plant's "
-            "conclusion on this slice word for word, docs/report.md). The full map is "
+            f"{_PLANT_NAMES.get(claim.base.plant, claim.base.plant)} (Kane's terms in the "
+            "pose, no closures to solve; on the full slice its conclusion is the Pinocchio "
+            "plant's word for word, docs/report.md). The full map is "
             "`pusupu sweep examples/claim_map.toml` (docs/results.md). Computed from the "
             "points:\n\n" + "\n".join(f"* {c}" for c in claim.conclusion()) + "\n\n"
             + _images(drawn(out, CLAIM_FIGURES)) + "\n\n"
