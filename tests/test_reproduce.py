@@ -28,10 +28,26 @@ SECTIONS = ("Findings", "Contents", "Glossary", "1. Trajectory and theoretical f
             "Wall time per stage")
 
 
+#: (stage, study) as the quick reproduction handed them to its on_stage hook.
+HANDED: list = []
+
+
 @pytest.fixture(scope="module")
 def quick_rep():
     """One quick reproduction, computed once; the CLI runs below present it."""
-    return reproduction.reproduce(quick=True)
+    HANDED.clear()
+    return reproduction.reproduce(quick=True, on_stage=lambda *a: HANDED.append(a))
+
+
+def test_on_stage_gets_every_stage_with_its_study_once_in_order(quick_rep):
+    """The hook sees each stage of STAGES once, in order, with the study the result keeps."""
+    assert [name for name, _ in HANDED] == list(reproduction.STAGES)
+    kept = {"trajectory and dynamics": quick_rep.dynamics, "MuJoCo cross-check": quick_rep.mujoco,
+            "identification": quick_rep.identification, "controllers": quick_rep.controllers,
+            "delay and Smith": quick_rep.smith, "workspace": quick_rep.workspace,
+            "claim map": quick_rep.claim, "redundancy": quick_rep.redundancy,
+            "identification in the loop": quick_rep.in_loop}
+    assert all(study is kept[name] for name, study in HANDED)
 
 
 @pytest.fixture
