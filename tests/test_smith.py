@@ -513,3 +513,26 @@ def test_robustness_mismatch_degrades(robustness_rows):
     assert rows[(0.8, 1.0)].iae > nominal.iae
     assert not rows[(2.0, 1.0)].stable and rows[(2.0, 1.0)].iae == math.inf
     assert all(r.stable for k, r in rows.items() if k[0] not in (None, 2.0))
+
+
+def test_the_delay_study_on_the_minimal_plant_is_the_pinocchio_plants():
+    """The reproduction's delay stage runs on the minimal plant (DELAY_STAGE_PLANT).
+
+    The held-line study there gives Figs. 13-14's errors and internal force of the reference.
+    """
+    from pusupu import load_robot
+    from pusupu.simulation import SimulationSettings
+    from pusupu.studies.reproduction import DELAY_STAGE_PLANT
+    from pusupu.studies.smith import delay_study
+
+    assert DELAY_STAGE_PLANT == "minimal"
+    robot = load_robot()
+    studies = {plant: delay_study(robot, base=SimulationSettings(duration=3.0, plant=plant))
+               for plant in ("pinocchio", "minimal")}
+    ref, got = studies["pinocchio"], studies["minimal"]
+    assert got.labels == ref.labels
+    for a, b in zip(ref.metrics, got.metrics, strict=True):
+        np.testing.assert_allclose(b.E, a.E, atol=0.02)
+        assert b.peak_internal_force == pytest.approx(a.peak_internal_force, rel=1e-3)
+    # A real difference: the plants are not the same code path.
+    assert any(not np.array_equal(a.E, b.E) for a, b in zip(ref.metrics, got.metrics, strict=True))

@@ -37,6 +37,11 @@ if TYPE_CHECKING:  # an optional dependency: imported when the check runs
 
 T = TypeVar("T")
 
+#: The plant of the delay stage: the minimal-coordinate one. The stage is about branch 6's
+#: loop, and on its scenarios (both controllers, delay + Smith) the two plants agree to 4e-8 m
+#: and 5e-4 N at 0.125 ms (docs/simulation.md); the whole `pusupu smith` differs by at most
+#: 0.17 N on a 392 N internal-force peak and 0.006 N in E, the same limits (docs/report.md).
+DELAY_STAGE_PLANT = "minimal"
 #: The computing stages, in order (the report adds "animation" and "report").
 STAGES = ("trajectory and dynamics", "MuJoCo cross-check", "identification", "controllers",
           "delay and Smith", "workspace", "claim map", "redundancy", "identification in the loop")
@@ -61,7 +66,8 @@ class Reproduction:
         dynamics: Kane against Pinocchio (Sect. 2).
         identification: T–S identification (Sect. 3, Fig. 9).
         controllers: Fuzzy-PI against force-PI (Sect. 6.2, Table 1, Figs. 10-12).
-        smith: Delay and Smith predictor (Sects. 5, 6.3, Figs. 13-14).
+        smith: Delay and Smith predictor (Sects. 5, 6.3, Figs. 13-14), on the plant
+            :data:`DELAY_STAGE_PLANT` (the minimal one).
         mujoco: MuJoCo (an engine nobody here wrote) against Kane and Pinocchio, or ``None``
             when MuJoCo is not installed (the ``mujoco`` extra).
         workspace: Workspace, conditioning and force maps, ours beside the paper's literal
@@ -153,7 +159,7 @@ def reproduce(robot: Robot | None = None, quick: bool = False,
     base = SimulationSettings(duration=QUICK_DURATION if quick else None, trajectory=trajectory)
     ratios = (0.8, 1.2) if quick else DELAY_RATIOS
     gains = (1.0,) if quick else GAIN_RATIOS
-    fuzzy_base = dataclasses.replace(base, controller="fuzzy-pi")
+    fuzzy_base = dataclasses.replace(base, controller="fuzzy-pi", plant=DELAY_STAGE_PLANT)
     stage_s: dict[str, float] = {}
     notices: list[str] = []
     total = len(STAGES) + 2  # the report's animation and writing stages follow
