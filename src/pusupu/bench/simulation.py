@@ -51,6 +51,7 @@ import dataclasses
 import functools
 import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -59,7 +60,9 @@ import pinocchio as pin
 from pusupu import compiled
 from pusupu.description.robot import load_robot
 from pusupu.dynamics import PinocchioModel
-from pusupu.report import write_report
+from pusupu.io import OutputFolder
+from pusupu.report import REPORT_FILES, write_report
+from pusupu.report.stage_figures import StageFigures
 from pusupu.simulation import (
     SimulationResult,
     SimulationSettings,
@@ -312,8 +315,10 @@ def run(quick: bool = False) -> dict[str, float]:
     out.update(_minimal(robot, duration, 5 if quick else 15))
     out["core_speedup_over_python"] = out["sim_us_per_step"] / out["core_step_us"]
     if not quick:
-        with tempfile.TemporaryDirectory() as d:
-            rep = write_report(reproduce(), d)
+        with tempfile.TemporaryDirectory() as d:  # as `pusupu reproduce` runs it
+            folder = OutputFolder(Path(d) / "reproduction", "reproduce", planned=REPORT_FILES)
+            with folder, StageFigures(robot, folder.path, False, folder.run_id) as early:
+                rep = write_report(reproduce(robot, on_stage=early), folder, early=early)
         for k, v in rep["stage_wall_s"].items():
             out[f"reproduce_{k.replace(' ', '_')}_s"] = float(v)
         out["reproduce_total_s"] = float(rep["total_wall_s"])
