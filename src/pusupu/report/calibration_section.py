@@ -69,11 +69,13 @@ def calibration_section(folder: str | Path | None, out: Path) -> tuple[str, str]
         image = (f"\n\n![{alt_text(png)}]({png.name})\n[[F:{png.stem}]] "
                  f"*{caption(png)}*")
     return (TITLE,
-            f"The calibration `{data.get('name', '?')}` (run separately, {data['wall_s']:.0f} s, "
-            f"folder `{Path(folder).name}`) fitted each hypothesis to the paper's twelve E values "
+            f"The calibration `{data.get('name', '?')}` (run separately, its last run "
+            f"{data['wall_s']:.0f} s, folder `{Path(folder).name}`) fitted each hypothesis to "
+            "the paper's twelve E values "
             "(distance: the RMS over them of ln(E_ours / E_paper); Fig. 12's 1.5 mm slider "
             "bound as a penalty), with a deterministic batch search on Dask, and profiled each "
-            "parameter (identified: fewer than half of its profile within 0.1 of the best).\n\n"
+            "parameter (identified: fewer than half of its profile within 0.1 of the best, "
+            "and no searched point a quarter of a range away as good: \"another basin\").\n\n"
             f"{data['table_md']}\n\n**{data['conclusion']}**\n\nEach row's best E per "
             f"branch beside the paper's:\n\n{data['branch_table_md']}\n\n"
             "Positive control, the paper's own rationale (the pose carries information the "
