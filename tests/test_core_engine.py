@@ -36,6 +36,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from plant_robots import weak_misfit
 
 from pusupu.description.robot import Robot
 from pusupu.errors import CoreUnavailableError, DivergenceError, InputError
@@ -61,16 +62,6 @@ def _heavy(robot: Robot) -> Robot:
     p = robot.params
     inertia = dataclasses.replace(p.inertia, platform_mass=1.2 * p.inertia.platform_mass)
     return Robot.from_params(dataclasses.replace(p, inertia=inertia))
-
-
-def _weak_misfit(robot: Robot) -> Robot:
-    """A plant whose drives stop at 1 A, rail 1 moved 1 mm out (tests/test_saturation.py)."""
-    p = robot.params
-    weak = Robot.from_params(dataclasses.replace(
-        p, motor=dataclasses.replace(p.motor, peak_current=1.0)))
-    rail = weak.rail_xy.copy()
-    rail[0] *= 1.0 + 1e-3 / np.linalg.norm(rail[0])
-    return dataclasses.replace(weak, rail_xy=rail)
 
 
 def _assert_same(a, b, command_scale: float = 0.0):
@@ -187,7 +178,7 @@ CASES = {
                                               smith_delay_ratio=2.0),
 }
 #: Cases run on another plant robot than the model: the weak drives saturate there.
-PLANT_ROBOTS = {case: _weak_misfit for case in CASES if case.startswith("saturation")}
+PLANT_ROBOTS = {case: weak_misfit for case in CASES if case.startswith("saturation")}
 #: Cases whose command6 is compared at the forces' scale (module doc).
 FORCE_SCALED = {"internal-force"}
 

@@ -14,6 +14,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
+from plant_robots import weak_misfit
 
 from pusupu.description.kinematics import middle_pose
 from pusupu.description.robot import Robot
@@ -115,16 +116,6 @@ def test_compiled_and_numpy_terms_agree(robot):
     assert np.abs(a.forces - b.forces).max() < 1e-8
 
 
-def _weak_misfit(robot: Robot) -> Robot:
-    """Drives that stop at 1 A, rail 1 moved 1 mm out: they saturate (tests/test_core_engine)."""
-    p = robot.params
-    weak = Robot.from_params(dataclasses.replace(
-        p, motor=dataclasses.replace(p.motor, peak_current=1.0)))
-    rail = weak.rail_xy.copy()
-    rail[0] *= 1.0 + 1e-3 / np.linalg.norm(rail[0])
-    return dataclasses.replace(weak, rail_xy=rail)
-
-
 #: Options of the short agreement runs at dt = 1 ms (0.5 s): each exercises one path of the
 #: step (saturated G, the transmission's slider gain, friction's slope, the wrench, tool mass).
 OPTIONS = {
@@ -152,7 +143,7 @@ def test_agrees_with_pinocchio_plant(robot, case):
     saturation; 3.5e-9 m and 3.1e-3 N without it).
     """
     s = SimulationSettings(duration=0.5, **OPTIONS[case])
-    plant = _weak_misfit(robot) if case in WEAK else None
+    plant = weak_misfit(robot) if case in WEAK else None
     ref = simulate(robot, s, engine="python", plant_robot=plant)
     ours = simulate(robot, dataclasses.replace(s, plant="minimal"), plant_robot=plant)
     assert ref.completed and ours.completed, ours.error

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 import pytest
+from plant_robots import weak_misfit
 
 from pusupu.actuators import ActuatorBank, BankMatrices, BankState
-from pusupu.description.robot import Robot
 from pusupu.simulation import SimulationResult, SimulationSettings, internal_force, simulate
 
 #: Largest overshoot of a limit: the reference is bounded at the start velocity of the step,
@@ -16,19 +14,9 @@ from pusupu.simulation import SimulationResult, SimulationSettings, internal_for
 OVERSHOOT = 0.05
 
 
-def _weak_misfit(robot, peak_current: float = 1.0, mm: float = 1.0) -> Robot:
-    """A plant whose drives stop at ``peak_current`` [A], rail 1 moved out by ``mm``."""
-    p = robot.params
-    weak = Robot.from_params(dataclasses.replace(
-        p, motor=dataclasses.replace(p.motor, peak_current=peak_current)))
-    rail = weak.rail_xy.copy()
-    rail[0] *= 1.0 + 1e-3 * mm / np.linalg.norm(rail[0])
-    return dataclasses.replace(weak, rail_xy=rail)
-
-
 @pytest.fixture(scope="module")
 def pair(robot):
-    plant = _weak_misfit(robot)
+    plant = weak_misfit(robot)
     return {sat: simulate(robot, SimulationSettings(controller="position", duration=3.0,
                                                     saturation=sat),
                           plant_robot=plant, engine="python") for sat in (False, True)}
