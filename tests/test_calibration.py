@@ -251,3 +251,15 @@ def test_a_second_basin_makes_a_family_unidentified_whatever_its_profiles(tiny):
     table = dataclasses.replace(result, fits=(other,)).table()
     assert "another basin: sensor_bias = 50, sensor_gain = 0.6" in table
     assert other.to_dict()["alternative"]["best"] == {"sensor_bias": 50.0, "sensor_gain": 0.6}
+
+
+def test_the_example_specs_parse_and_the_wide_one_widens_the_bounds():
+    """The shipped specs are valid; the wide one searches H2+H4+S to 2 s and x0.15."""
+    from pathlib import Path
+
+    examples = Path(__file__).parents[1] / "examples"
+    main_spec = load_calibration_spec(examples / "calibration.toml")
+    assert {"H1b", "H2+H4+S", "H1b+H2+H4+S"} <= {f.name for f in main_spec.families}
+    wide = {f.name: f for f in load_calibration_spec(examples / "calibration_wide.toml").families}
+    bounds = {p.name: (p.low, p.high) for p in wide["H2+H4+S"].parameters}
+    assert bounds["delay"] == (0.0, 2.0) and bounds["speed_scale"] == (0.15, 3.0)
