@@ -864,14 +864,19 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- sweep
-def _sweep_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("spec", help="SPEC TOML file (docs/sweep.md)")
+def _cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--workers N`` (a local Dask cluster) or ``--scheduler ADDRESS`` (a running one)."""
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=argtype(WORKERS), default=None, metavar="N",
                        help=WORKERS.help)
     where.add_argument("--scheduler", type=argtype(SCHEDULER), default=None,
                        metavar="tcp://HOST:PORT",
                        help="address of a running Dask scheduler instead of a local cluster")
+
+
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", help="SPEC TOML file (docs/sweep.md)")
+    _cluster_options(p)
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output folder (default: [sweep] out, else <SPEC stem>-sweep)")
     p.add_argument("--force", action="store_true", help="write into a folder that is not a "
@@ -896,12 +901,7 @@ def _sweep(args: argparse.Namespace) -> int:
 def _calibrate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("spec", help="calibration SPEC TOML file (docs/calibration.md, "
                    "examples/calibration.toml)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=argtype(WORKERS), default=None, metavar="N",
-                       help=WORKERS.help)
-    where.add_argument("--scheduler", type=argtype(SCHEDULER), default=None,
-                       metavar="tcp://HOST:PORT",
-                       help="address of a running Dask scheduler instead of a local cluster")
+    _cluster_options(p)
     p.add_argument("--out", default=None, metavar="DIR",
                    help="output folder (default: [calibration] out, else <SPEC stem>-calibration); "
                    "a rerun into it resumes")

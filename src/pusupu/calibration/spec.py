@@ -31,23 +31,16 @@ a fixed setting a family also searches. A bad SPEC raises
 from __future__ import annotations
 
 import dataclasses
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..description.params import read_text_file
 from ..errors import SettingError
 from ..schema import SETTINGS
 from ..simulation import SimulationSettings
-from ..sweep.spec import SpecError
+from ..sweep.spec import SpecError, read_spec_toml
 from .hypotheses import ASSEMBLY_SIZE, HYPOTHESES, Hypothesis, Parameter
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 _KEYS = {"name", "hypotheses", "combinations", "seeds", "initial", "rounds", "per_round",
          "basins", "profile_points", "seed", "slider_error_bound", "positive_control", "out",
@@ -261,9 +254,5 @@ def load_calibration_spec(path: str | Path) -> CalibrationSpec:
         SpecError: Unreadable file, invalid TOML, or a bad key (named).
     """
     p = Path(path)
-    text = read_text_file(p, lambda message, f: SpecError(f, "file", message), "SPEC")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(p, "file", f"not valid TOML ({exc})") from exc
+    data, _ = read_spec_toml(p)
     return parse_calibration_spec(data, str(p), p.parent, p.stem)

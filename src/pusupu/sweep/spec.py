@@ -332,6 +332,20 @@ _GRID_KEYS = ("values", "start", "stop", "num")
 _RANDOM_KEYS = ("distribution", "low", "high", "mean", "std")
 
 
+def read_spec_toml(path: str | Path) -> tuple[dict[str, Any], str]:
+    """The TOML table and the text of a SPEC file (a sweep's or a calibration's).
+
+    Raises:
+        SpecError: Unreadable file or invalid TOML (with the parser's line).
+    """
+    p = Path(path)
+    text = read_text_file(p, lambda message, f: SpecError(f, "file", message), "SPEC")
+    try:
+        return tomllib.loads(text), text
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(p, "file", f"not valid TOML ({exc})") from exc
+
+
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a SPEC file.
 
@@ -345,11 +359,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         SpecError: Unreadable file, invalid TOML, or a bad key (named).
     """
     p = Path(path)
-    text = read_text_file(p, lambda message, f: SpecError(f, "file", message), "SPEC")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(p, "file", f"not valid TOML ({exc})") from exc
+    data, text = read_spec_toml(p)
     return parse_spec(data, source=str(p), base_dir=p.parent, text=text, default_name=p.stem)
 
 
